@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.25)
+project(tdvdc VERSION 0.1.0 LANGUAGES CXX)
+
+# Real-time controller firmware for a UR10-class arm that keeps its Cartesian path when a joint
+# actuator dies (TD-VDC). See README.md and docs/architecture.md.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(TDVDC_RTCHECK "Build with EIGEN_RUNTIME_NO_MALLOC and the real-time allocation guard" OFF)
+option(TDVDC_BUILD_TESTS "Build the test suite" ON)
+option(TDVDC_BUILD_BENCH "Build tdvdc-bench (needs Google Benchmark)" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(mujoco 2.2.2 REQUIRED)
+find_package(yaml-cpp 0.7 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings are errors for our code only (not for third-party headers, which come in as SYSTEM).
+add_library(tdvdc_warnings INTERFACE)
+target_compile_options(tdvdc_warnings INTERFACE -Wall -Wextra -Wpedantic -Werror)
+if(TDVDC_RTCHECK)
+  add_library(tdvdc_rtcheck_flags INTERFACE)
+  target_compile_definitions(tdvdc_rtcheck_flags INTERFACE EIGEN_RUNTIME_NO_MALLOC TDVDC_RTCHECK=1)
+  target_link_libraries(tdvdc_warnings INTERFACE tdvdc_rtcheck_flags)
+endif()
+
+# Where the shipped data (model files, scenarios) lives; tests and the program find it here
+# unless told otherwise.
+set(TDVDC_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/docs)
+
+add_subdirectory(firmware)
+add_subdirectory(hal)
+add_subdirectory(sim_hal)
+add_subdirectory(app)
+
+if(TDVDC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# The architecture rule: firmware/ depends on Eigen and the standard library only. Fail the
+# configure (not a test run later) the moment it gains another dependency.
+get_target_property(_fw_deps firmware LINK_LIBRARIES)
+foreach(_dep IN LISTS _fw_deps)
+  if(NOT _dep MATCHES "^(Eigen3::Eigen|tdvdc_warnings|\\$<LINK_ONLY:tdvdc_warnings>)$")
+    message(FATAL_ERROR "firmware links '${_dep}': firmware/ may depend on Eigen3::Eigen and the "
+                        "standard library only (see docs/architecture.md)")
+  endif()
+endforeach()
+get_target_property(_fw_inc firmware INCLUDE_DIRECTORIES)
+foreach(_dir IN LISTS _fw_inc)
+  if(_dir MATCHES "mujoco|yaml|can")
+    message(FATAL_ERROR "firmware includes '${_dir}': firmware/ may use Eigen only")
+  endif()
+endforeach()

@@ -1,0 +1,7 @@
+# The control law, estimators, fault monitor and executive. Eigen and the standard library only.
+add_library(firmware
+  src/chain.cpp
+  src/dynamics.cpp
+)
+target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)

@@ -1,0 +1,9 @@
+# Simulated drives on a MuJoCo plant of the arm. The only target that links MuJoCo.
+add_library(sim_hal
+  src/mjcf.cpp
+  src/plant.cpp
+  src/sim_drives.cpp
+  src/sim_options.cpp
+)
+target_include_directories(sim_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(sim_hal PUBLIC hal firmware PRIVATE mujoco::mujoco tdvdc_warnings)

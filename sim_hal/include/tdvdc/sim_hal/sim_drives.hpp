@@ -1,0 +1,82 @@
+// Simulated joint drives on the MuJoCo plant, behind the drive-level HAL interface. Each drive
+// models what a CiA 402 cyclic-synchronous-torque drive shows its master: a torque set-point and
+// enable in; encoder position, velocity, measured torque, statusword, error code and sample
+// freshness out; plus the injected faults and the sensing/actuation realism of SimOptions.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <random>
+
+#include "tdvdc/hal/drive_bus.hpp"
+#include "tdvdc/sim_hal/plant.hpp"
+#include "tdvdc/sim_hal/sim_options.hpp"
+
+namespace tdvdc::sim {
+
+// What each drive is doing to its joint right now (ground truth, for tests and results).
+struct DriveTruth {
+  bool actuator_dead = false;
+  bool reports_fault = false;
+  bool silent = false;
+  bool encoder_frozen = false;
+  double torque_fraction = 1.0;      // < 1 while torque-capped
+  double delivered_torque_Nm = 0.0;  // what the actuator put into the joint over the last period
+};
+
+class SimulatedDrives final : public hal::DriveBus {
+ public:
+  // Validates the options (std::invalid_argument on bad ones, e.g. a fault on joint 7).
+  SimulatedDrives(const fw::RobotModel& plant_model, const SimOptions& options);
+
+  // Puts the plant at time 0 in the given state, clears all drive state, and fills `feedback`
+  // with the first sample (drives disabled).
+  void reset(const fw::JointVec& q_rad, const fw::JointVec& qd_rad_s, hal::BusFeedback& feedback);
+
+  [[nodiscard]] int numDrives() const noexcept override { return fw::kNumJoints; }
+  [[nodiscard]] double periodSeconds() const noexcept override { return options_.period_s; }
+  hal::CycleStatus cycle(const hal::BusCommands& commands, hal::BusFeedback& feedback) noexcept override;
+
+  [[nodiscard]] const MujocoPlant& plant() const noexcept { return *plant_; }
+  [[nodiscard]] const std::array<DriveTruth, fw::kNumJoints>& truth() const noexcept { return truth_; }
+  [[nodiscard]] const fw::JointVec& disturbance_Nm() const noexcept { return disturbance_Nm_; }
+  [[nodiscard]] const SimOptions& options() const noexcept { return options_; }
+  [[nodiscard]] std::uint64_t cycleCount() const noexcept { return cycle_; }
+
+ private:
+  void activateFaults() noexcept;
+  void sample(hal::BusFeedback& feedback) noexcept;
+  double encoderReading(double q_rad) noexcept;
+
+  SimOptions options_;
+  std::array<double, fw::kNumJoints> torque_max_Nm_{};
+  std::unique_ptr<MujocoPlant> plant_;
+  std::array<DriveTruth, fw::kNumJoints> truth_{};
+  std::array<fw::JointDrive, fw::kNumJoints> base_friction_{};
+  std::vector<bool> fault_active_;               // one per scheduled fault
+  std::vector<std::int64_t> fault_start_cycle_;  // first cycle each fault is active
+
+  // Command pipeline: ring of the last transport_delay_cycles + 1 command sets.
+  std::vector<hal::BusCommands> delay_line_;
+  std::array<hal::DriveCommand, fw::kNumJoints> last_received_{};
+  std::array<int, fw::kNumJoints> silent_cycles_{};
+  std::array<bool, fw::kNumJoints> fault_latched_{};
+  std::array<bool, fw::kNumJoints> prev_fault_reset_{};
+  std::array<bool, fw::kNumJoints> enabled_{};
+  std::array<double, fw::kNumJoints> believed_torque_Nm_{};
+  std::array<hal::DriveFeedback, fw::kNumJoints> published_{};  // last sample of each drive
+
+  // Sensing state.
+  std::array<double, fw::kNumJoints> reading_rad_{};
+  std::array<double, fw::kNumJoints> prev_reading_rad_{};
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> unit_normal_{0.0, 1.0};
+
+  fw::JointVec disturbance_Nm_ = fw::JointVec::Zero();
+  std::uint64_t cycle_ = 0;
+};
+
+// tau_d(t) of the chosen disturbance.
+fw::JointVec disturbanceTorque(Disturbance disturbance, double t_s) noexcept;
+
+}  // namespace tdvdc::sim

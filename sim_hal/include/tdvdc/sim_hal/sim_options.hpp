@@ -1,0 +1,84 @@
+// Options of the simulated drives and plant: integration, sensing and actuation realism, payload,
+// disturbance and fault injection. Plain data, validated by validate() at set-up.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tdvdc/firmware/robot_model.hpp"
+
+namespace tdvdc::sim {
+
+enum class Integrator : std::uint8_t { kEuler, kRk4, kImplicit };
+
+enum class Disturbance : std::uint8_t {
+  kNone,
+  kPaperEq33,  // tau_d = [exp(-5t) sin 2t, cos 2t, cos 2t, 0, 0, 0] N m  (paper eq. 33)
+};
+
+enum class FaultKind : std::uint8_t {
+  kActuatorDeadReported,  // zero torque delivered; drive reports Fault + EMCY; measured torque 0
+  kActuatorDeadSilent,    // zero torque delivered; drive reports nothing; measured = commanded
+  kDriveSilent,           // no feedback at all (sequence stops); drive zeroes torque after its own timeout
+  kEncoderFrozen,         // position stuck at its last value, velocity 0; actuator still works
+  kTorqueCapped,          // delivers torque_fraction x command; measured torque = delivered
+};
+
+// One injected fault. Times are simulated time from the start of the run; the fault begins at
+// the first control cycle whose start time is >= at_s (or at cycle at_cycle when at_cycle >= 0).
+struct FaultSpec {
+  int joint = 1;                   // 1-based joint number, as in the paper (1..6)
+  FaultKind kind = FaultKind::kActuatorDeadReported;
+  double at_s = 0.0;
+  std::int64_t at_cycle = -1;      // >= 0: schedule by cycle instead of time
+  double torque_fraction = 0.5;    // kTorqueCapped only, in [0, 1)
+  bool frictionless = false;       // dead actuators only: the joint loses its friction too
+};
+
+struct Payload {
+  double mass_kg = 0.0;
+  fw::Vec3 com_flange_m = fw::Vec3::Zero();  // in the flange (DH 6) frame
+  fw::Mat3 inertia_com_kgm2 = fw::Mat3::Zero();
+};
+
+struct SimOptions {
+  double period_s = 1e-4;     // control period: zero-order hold over it
+  int substeps = 1;           // plant steps per control period
+  Integrator integrator = Integrator::kRk4;
+
+  // Sensing (per drive, same for all joints).
+  std::uint32_t encoder_counts_per_rev = 0;  // 0: ideal (no quantization)
+  double encoder_noise_counts = 0.0;         // RMS, Gaussian, on the position reading
+  bool velocity_from_encoder = false;        // drive velocity = backward difference of the reading
+  bool torque_feedback = true;               // drives report measured torque
+  std::uint64_t noise_seed = 1;
+
+  // Actuation.
+  double torque_quantum_Nm = 0.0;   // 0: ideal; else commands rounded to this step
+  int transport_delay_cycles = 0;   // command applied this many periods late
+  bool joint_friction = false;      // plant applies the model's Coulomb and viscous friction
+  double friction_smoothing_rad_s = 1e-3;  // Coulomb smoothed as tanh(qd / v_s) (see mjcf.hpp)
+  int drive_silent_timeout_cycles = 10;  // a silent drive holds its last command this long, then zero
+
+  Payload payload;
+  Disturbance disturbance = Disturbance::kNone;
+  std::vector<FaultSpec> faults;
+
+  // The presets the scenarios start from. "ideal": RK4, perfect sensing and actuation, no
+  // friction. "realistic": semi-implicit Euler (friction needs an implicit damping treatment,
+  // and it keeps the plant > 20x real time), 2^20 counts/rev encoders with noise and encoder-
+  // differentiated velocity, 0.01 N m torque steps, one period of transport delay, joint
+  // friction, and a 2 kg payload the controllers do not know about.
+  static SimOptions ideal();
+  static SimOptions realistic();
+};
+
+// Throws std::invalid_argument naming the option, the value and what is allowed.
+void validate(const SimOptions& options);
+
+const char* toString(FaultKind kind);
+const char* toString(Integrator integrator);
+const char* toString(Disturbance disturbance);
+
+}  // namespace tdvdc::sim

@@ -1,0 +1,21 @@
+find_package(GTest 1.12 REQUIRED)
+include(GoogleTest)
+
+# One executable per area; ctest sees every TEST() separately.
+function(tdvdc_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE tdvdc_config sim_hal firmware GTest::gtest_main GTest::gmock tdvdc_warnings)
+  target_compile_definitions(${name} PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+tdvdc_test(test_model_file test_model_file.cpp)
+tdvdc_test(test_kinematics_dynamics test_kinematics_dynamics.cpp)
+tdvdc_test(test_plant test_plant.cpp)
+tdvdc_test(test_sim_drives test_sim_drives.cpp)
+
+# The demo (README's first command until the controller lands) must run and end well.
+add_test(NAME tdvdc_demo_runs COMMAND tdvdc demo --duration 2.5 --fault-time 1.0)
+set_tests_properties(tdvdc_demo_runs PROPERTIES PASS_REGULAR_EXPRESSION "drive 5 statusword 0x0037 -> 0x0008 \\(FAULT\\)")
+add_test(NAME tdvdc_rejects_bad_fault_joint COMMAND tdvdc demo --fault-joint 7)
+set_tests_properties(tdvdc_rejects_bad_fault_joint PROPERTIES WILL_FAIL TRUE)

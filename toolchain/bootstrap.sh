@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs every Debian package tdvdc needs to build, test and run that is not installed yet.
+# Idempotent: prints what it installs, and nothing when everything is there. Debian 12 (bookworm).
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config  # toolchain (g++ 12, CMake 3.25)
+  libeigen3-dev                     # firmware: Eigen 3.4
+  libmujoco-dev                     # sim_hal: MuJoCo 2.2.2 plant
+  libqhull-dev                      # MuJoCo's CMake package names /usr/include/libqhull_r
+  libyaml-cpp-dev                   # model / scenario files (docs/model_format.md says why)
+  libgtest-dev libgmock-dev         # tests
+  libbenchmark-dev                  # tdvdc-bench
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "bootstrap: installing ${missing[*]}"
+if [ "$(id -u)" -eq 0 ]; then
+  as_root=()
+elif command -v sudo >/dev/null 2>&1; then
+  as_root=(sudo)
+else
+  echo "bootstrap: need root (or sudo) to install: ${missing[*]}" >&2
+  exit 1
+fi
+export DEBIAN_FRONTEND=noninteractive
+"${as_root[@]}" apt-get update -qq
+"${as_root[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "bootstrap: installed ${missing[*]}"
