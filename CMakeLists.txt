@@ -15,7 +15,8 @@ option(TDVDC_BUILD_TESTS "Build the test suite" ON)
 option(TDVDC_BUILD_BENCH "Build tdvdc-bench (needs Google Benchmark)" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(mujoco 2.2.2 REQUIRED)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/toolchain/cmake)
+find_package(MuJoCo 2.2.2 EXACT REQUIRED)
 find_package(yaml-cpp 0.7 REQUIRED)
 find_package(Threads REQUIRED)
 

@@ -6,4 +6,4 @@ add_library(sim_hal
   src/sim_options.cpp
 )
 target_include_directories(sim_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sim_hal PUBLIC hal firmware PRIVATE mujoco::mujoco tdvdc_warnings)
+target_link_libraries(sim_hal PUBLIC hal firmware PRIVATE MuJoCo::MuJoCo tdvdc_warnings)

@@ -7,7 +7,6 @@ packages=(
   build-essential cmake pkg-config  # toolchain (g++ 12, CMake 3.25)
   libeigen3-dev                     # firmware: Eigen 3.4
   libmujoco-dev                     # sim_hal: MuJoCo 2.2.2 plant
-  libqhull-dev                      # MuJoCo's CMake package names /usr/include/libqhull_r
   libyaml-cpp-dev                   # model / scenario files (docs/model_format.md says why)
   libgtest-dev libgmock-dev         # tests
   libbenchmark-dev                  # tdvdc-bench
