@@ -2,6 +2,7 @@
 add_library(firmware
   src/chain.cpp
   src/dynamics.cpp
+  src/tdvdc.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)

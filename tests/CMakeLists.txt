@@ -19,3 +19,4 @@ add_test(NAME tdvdc_demo_runs COMMAND tdvdc demo --duration 2.5 --fault-time 1.0
 set_tests_properties(tdvdc_demo_runs PROPERTIES PASS_REGULAR_EXPRESSION "drive 5 statusword 0x0037 -> 0x0008 \\(FAULT\\)")
 add_test(NAME tdvdc_rejects_bad_fault_joint COMMAND tdvdc demo --fault-joint 7)
 set_tests_properties(tdvdc_rejects_bad_fault_joint PROPERTIES WILL_FAIL TRUE)
+tdvdc_test(test_tdvdc test_tdvdc.cpp)

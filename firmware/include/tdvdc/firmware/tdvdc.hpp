@@ -1,0 +1,104 @@
+// TD-VDC: virtual decomposition control whose rigid-link models are replaced by time-delay
+// estimation (Faqihi et al. 2021; Cheikh et al. 2026), in the joint-level realisation
+// "variant J" of control.md §7, with the underactuated mode of the paper's Theorem 1 (§8).
+//
+// Per control period T (control.md §7.1):
+//   qdr = qd_d + L (q_d - q),  qddr = qdd_d + L (qd_d - qd)            required joint motion (2)
+//   V_i, Vr_i, Ar_i, Am_i by the base-to-tip recursions of §3 (3)       Am uses qdd_hat = dqd / T
+//   F*_r,i = Mbar_i Ar_i + K_i (Vr_i - V_i),  K_i = kv Mbar_i            link required net force (13)
+//   tau_link = BWD(F*_r)                                                 tip-to-base recursion (6)/(7)
+//   tau_joint = Imbar qddr + kj (qdr - qd) + xi_c tanh(qdr / eps)        joint subsystem (8)
+//   H_hat = tau_applied(t - T) - BWD(Mbar_i Am_i) - Imbar qdd_hat - xi_c tanh(qdr(t - T) / eps)
+//   tau = tau_link + tau_joint + H_hat                                   (9), TDE (14)/(17)/(18)
+// with Mbar_i = gamma M_i(nominal), the full 6x6 spatial inertia (a diagonal one breaks the TDE
+// condition on the UR10, §6), and gravity, Coriolis, friction and model error all lumped in H.
+// The Coulomb term's value of the previous cycle is taken out of the TDE memory, so the term adds
+// only what the delayed estimate cannot know: the jump of friction when a joint reverses.
+//
+// Passive joints P (Theorem 1, §8): their required torque must be zero, since a dead actuator
+// delivers nothing. Every required torque is affine in qddr_P, tau = tau|0 + Mbar(q) E_P qddr_P, so
+// qddr_P = -Mbar_PP^-1 tau_P|0 is solved in closed form (Mbar(q) by CRBA on the gamma-scaled model);
+// the torques are then recomputed with that qddr_P, and the passive rows' residual is reported.
+// qdr_P is integrated from the passive joints' measured velocity at the switch. The result is a
+// model-free collocated partial feedback linearisation (the Schur complement of §8).
+#pragma once
+
+#include <cstdint>
+
+#include "tdvdc/firmware/chain.hpp"
+#include "tdvdc/firmware/controller.hpp"
+
+namespace tdvdc::fw {
+
+struct TdVdcParams {
+  double period_s = 1e-4;       // nominal control period (filters); the TDE uses the measured dt
+  double lambda_per_s = 20.0;   // required-velocity gain L (same as the baselines' surface slope)
+  double gamma = 1.0;           // Mbar_i = gamma M_i(nominal), in (0, 2)
+  double kv_per_s = 40.0;       // K_i = kv Mbar_i
+  double kj_Nms_per_rad = 0.0;  // joint-side velocity gain
+  bool coulomb_compensation = true;        // the paper's xi_c sign(qdr) term of (8)
+  double friction_smoothing_rad_s = 1e-3;  // sign(x) ~ tanh(x / eps)
+  double velocity_filter_hz = 0.0;  // first-order low-pass on measured velocity; 0 = off
+  double tde_filter_hz = 0.0;       // first-order low-pass on H_hat; 0 = off
+};
+
+// Throws std::invalid_argument naming the parameter, its value and the allowed range.
+void validate(const TdVdcParams& params);
+
+class TdVdcController final : public Controller {
+ public:
+  // `nominal` is the controllers' model (its link inertias, rotor inertias, Coulomb friction and
+  // torque limits are used); throws std::invalid_argument on bad parameters.
+  TdVdcController(const RobotModel& nominal, const TdVdcParams& params);
+
+  [[nodiscard]] const char* name() const noexcept override { return "td_vdc"; }
+  void reset(const JointVec& q_rad, const JointVec& qd_rad_s, const JointVec& tau_applied_Nm) noexcept override;
+  void setPassive(JointMask passive, const JointVec& q_rad, const JointVec& qd_rad_s) noexcept override;
+  [[nodiscard]] JointMask passive() const noexcept override { return passive_; }
+  void step(const ControlInput& in, ControlOutput& out) noexcept override;
+
+  [[nodiscard]] const TdVdcParams& params() const noexcept { return params_; }
+  // Diagnostics of the last step (data for the fault monitor and logs).
+  [[nodiscard]] const JointVec& tdeEstimate_Nm() const noexcept { return H_hat_; }
+  [[nodiscard]] const JointVec& requiredVelocity_rad_s() const noexcept { return qdr_prev_; }
+  [[nodiscard]] const JointVec& filteredVelocity_rad_s() const noexcept { return qd_filt_; }
+  [[nodiscard]] const JointVec& accelerationEstimate_rad_s2() const noexcept { return qdd_hat_; }
+
+  // Required joint torques (link side + joint side, without the TDE term) for the given motion:
+  // the map qddr -> tau is affine with slope Mbar(q) + Imbar. Exposed for the Theorem-1 tests.
+  void requiredTorques(const JointVec& q, const JointVec& qd, const JointVec& qdr, const JointVec& qddr,
+                       JointVec& tau_Nm) const noexcept;
+  // The same link recursion with the rigid-body model terms a model-based VDC would use instead
+  // of the TDE (control.md §2, §4): F*_r,i = Mbar_i Ar_i + C_i(omega_i) Vr_i + G_i + K_i (Vr_i - V_i)
+  // (Zhu's skew-symmetric C_i), plus Imbar qddr. With gamma = 1 and qdr = qd, qddr = qdd it is the
+  // inverse dynamics of the nominal model: the cross-check of the recursion against MuJoCo.
+  void modelBasedTorques(const JointVec& q, const JointVec& qd, const JointVec& qdr, const JointVec& qddr,
+                         JointVec& tau_Nm) const noexcept;
+
+ private:
+  // Link part: BWD(Mbar_i (Ar_i + kv (Vr_i - V_i)))  and  BWD(Mbar_i Am_i).
+  void linkPass(const JointVec& q, const JointVec& qd, const JointVec& qdr, const JointVec& qddr,
+                const JointVec* qdd_meas, JointVec& tau_req, JointVec* tau_meas,
+                bool model_terms = false) const noexcept;
+  [[nodiscard]] double coulomb(double qdr) const noexcept;
+
+  TdVdcParams params_;
+  Chain scaled_;  // the nominal chain with gamma applied to every inertia (Mbar_i, Imbar)
+  JointVec coulomb_Nm_;
+  JointVec torque_max_Nm_;
+  double alpha_velocity_ = 1.0;  // first-order filter gains (1 = no filtering)
+  double alpha_tde_ = 1.0;
+
+  // History (preallocated, re-seeded by reset / setPassive).
+  JointMask passive_ = kNoJoints;
+  bool first_step_ = true;
+  JointVec qd_filt_ = JointVec::Zero();
+  JointVec qd_prev_ = JointVec::Zero();
+  JointVec qdd_hat_ = JointVec::Zero();
+  JointVec tau_applied_prev_ = JointVec::Zero();
+  JointVec qdr_prev_ = JointVec::Zero();
+  JointVec qdr_passive_ = JointVec::Zero();  // integrated required velocity of passive joints
+  JointVec H_hat_ = JointVec::Zero();
+};
+
+}  // namespace tdvdc::fw

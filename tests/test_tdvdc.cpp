@@ -1,0 +1,234 @@
+// TD-VDC: the link recursion against MuJoCo's inverse dynamics, Theorem 1 in every underactuated
+// cycle, closed-loop tracking on the simulated drives (fully actuated, then with joint 5 dead),
+// bumpless switching, and bad parameters.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+
+#include "tdvdc/firmware/dynamics.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
+#include "tdvdc/sim_hal/plant.hpp"
+#include "tdvdc/sim_hal/sim_drives.hpp"
+#include "test_support.hpp"
+
+namespace tdvdc {
+namespace {
+
+using testing::HasSubstr;
+
+TEST(TdVdc, LinkRecursionWithExactModelReproducesMujocoInverseDynamics) {
+  // gamma = 1 and Vr = V (qdr = qd, qddr = qdd): the VDC recursion with the rigid-body terms is
+  // the inverse dynamics of the model.
+  for (const fw::RobotModel& model : {test::cb3Model(), test::paperModel()}) {
+    fw::TdVdcParams p;
+    p.gamma = 1.0;
+    const fw::TdVdcController c(model, p);
+    const sim::MujocoPlant plant(model, sim::MjcfOptions{});
+    std::mt19937_64 rng(99);
+    std::uniform_real_distribution<double> uq(-std::numbers::pi, std::numbers::pi), uv(-3, 3), ua(-20, 20);
+    double worst = 0.0;
+    for (int s = 0; s < 1000; ++s) {
+      fw::JointVec q, qd, qdd;
+      for (int j = 0; j < 6; ++j) {
+        q[j] = uq(rng);
+        qd[j] = uv(rng);
+        qdd[j] = ua(rng);
+      }
+      fw::JointVec ours, mj;
+      c.modelBasedTorques(q, qd, qd, qdd, ours);
+      plant.inverseDynamics(q, qd, qdd, mj);
+      const double rel = (ours - mj).lpNorm<Eigen::Infinity>() / mj.lpNorm<Eigen::Infinity>();
+      worst = std::max(worst, rel);
+      ASSERT_LE(rel, 1e-9) << model.name << " state " << s;
+    }
+    std::printf("%s: worst relative error of the VDC recursion vs mj_inverse: %.2e\n", model.name.c_str(), worst);
+  }
+}
+
+TEST(TdVdc, RequiredTorqueIsAffineInRequiredAccelerationWithSlopeMbar) {
+  // The basis of the closed-form Theorem-1 solution: d tau_r / d qddr = gamma (M(q) + I_m).
+  const fw::RobotModel model = test::paperModel();
+  fw::TdVdcParams p;
+  p.gamma = 0.7;
+  p.coulomb_compensation = false;
+  const fw::TdVdcController c(model, p);
+  fw::Chain chain = fw::makeChain(model);
+  fw::JointVec q = test::loadedPose(), qd, qdr, qddr;
+  qd << 0.1, -0.2, 0.3, 0.4, -0.5, 0.6;
+  qdr = qd * 1.1;
+  qddr << 1, 2, 3, 4, 5, 6;
+  fw::JointVec t0, t1;
+  c.requiredTorques(q, qd, qdr, qddr, t0);
+  fw::JointMat M;
+  fw::massMatrix(chain, q, M);
+  for (int j = 0; j < 6; ++j) {
+    c.requiredTorques(q, qd, qdr, qddr + fw::JointVec::Unit(j), t1);
+    EXPECT_LE((t1 - t0 - 0.7 * M.col(j)).norm(), 1e-10 * M.norm()) << "column " << j;
+  }
+}
+
+// Joint-space tracking of control.md §14: home pose + A sin(2 pi 0.25 t), on the plant = the
+// nominal model (exact), ideal sensing; joint 5 dead (and known) from t_fail.
+struct TrackResult {
+  double rms_before = 0.0, rms_after = 0.0;  // worst active joint, RMS [rad]
+  double max_theorem1_residual_Nm = 0.0;
+  double max_passive_command_Nm = 0.0;
+  double max_jump_at_switch_Nm = 0.0;
+  bool finite = true;
+};
+
+TrackResult track(const fw::TdVdcParams& params, double t_fail, double t_end, fw::JointMask passive_mask) {
+  const fw::RobotModel model = test::paperModel();
+  sim::SimOptions o = sim::SimOptions::ideal();
+  for (int j = 0; j < 6; ++j) {
+    if (fw::inMask(passive_mask, j)) {
+      sim::FaultSpec f;
+      f.joint = j + 1;
+      f.kind = sim::FaultKind::kActuatorDeadReported;
+      f.at_s = t_fail;
+      o.faults.push_back(f);
+    }
+  }
+  sim::SimulatedDrives drives(model, o);
+  fw::TdVdcController ctl(model, params);
+  const fw::JointVec q0 = test::homePose();
+  fw::JointVec A;
+  A << 0.6, 0.4, 0.5, 0.6, 0.6, 0.6;
+  const double w = 2 * std::numbers::pi * 0.25;
+  auto ref = [&](double t) {
+    fw::JointReference r;
+    r.q_rad = q0 + A * std::sin(w * t);
+    r.qd_rad_s = A * w * std::cos(w * t);
+    r.qdd_rad_s2 = -A * w * w * std::sin(w * t);
+    return r;
+  };
+  hal::BusFeedback fb;
+  const fw::JointReference r0 = ref(0.0);
+  drives.reset(r0.q_rad, r0.qd_rad_s, fb);
+  ctl.reset(r0.q_rad, r0.qd_rad_s, fw::JointVec::Zero());
+  TrackResult res;
+  std::array<double, 6> sq_before{}, sq_after{};
+  long n_before = 0, n_after = 0;
+  const double T = o.period_s;
+  const auto steps = static_cast<long>(std::llround(t_end / T));
+  const auto fail_step = static_cast<long>(std::llround(t_fail / T));
+  fw::ControlOutput out;
+  fw::JointVec last_tau = fw::JointVec::Zero();
+  hal::BusCommands cmd;
+  for (long k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * T;
+    if (k == fail_step) {
+      fw::JointVec q, qd;
+      for (int j = 0; j < 6; ++j) {
+        q[j] = fb.drive[static_cast<std::size_t>(j)].position_rad;
+        qd[j] = fb.drive[static_cast<std::size_t>(j)].velocity_rad_s;
+      }
+      ctl.setPassive(passive_mask, q, qd);  // known failure instant (control.md §13.5)
+    }
+    fw::ControlInput in;
+    for (int j = 0; j < 6; ++j) {
+      in.q_rad[j] = fb.drive[static_cast<std::size_t>(j)].position_rad;
+      in.qd_rad_s[j] = fb.drive[static_cast<std::size_t>(j)].velocity_rad_s;
+    }
+    in.ref = ref(t);
+    in.dt_s = T;
+    ctl.step(in, out);
+    if (k == fail_step) {
+      for (int j = 0; j < 6; ++j) {
+        if (!fw::inMask(passive_mask, j)) {
+          res.max_jump_at_switch_Nm = std::max(res.max_jump_at_switch_Nm, std::abs(out.tau_Nm[j] - last_tau[j]));
+        }
+      }
+    }
+    last_tau = out.tau_Nm;
+    if (k >= fail_step) {
+      res.max_theorem1_residual_Nm = std::max(res.max_theorem1_residual_Nm, out.passive_required_torque_max_Nm);
+      for (int j = 0; j < 6; ++j) {
+        if (fw::inMask(passive_mask, j)) res.max_passive_command_Nm = std::max(res.max_passive_command_Nm, std::abs(out.tau_Nm[j]));
+      }
+    }
+    const fw::JointVec e = in.ref.q_rad - in.q_rad;
+    for (std::size_t j = 0; j < 6; ++j) {
+      if (k < fail_step) {
+        sq_before[j] += e[static_cast<int>(j)] * e[static_cast<int>(j)];
+      } else {
+        sq_after[j] += e[static_cast<int>(j)] * e[static_cast<int>(j)];
+      }
+    }
+    (k < fail_step ? n_before : n_after)++;
+    for (std::size_t j = 0; j < 6; ++j) cmd.drive[j] = {out.tau_Nm[static_cast<int>(j)], true, false};
+    drives.cycle(cmd, fb);
+    if (!drives.plant().finite()) {
+      res.finite = false;
+      return res;
+    }
+  }
+  for (int j = 0; j < 6; ++j) {
+    if (n_before > 0) res.rms_before = std::max(res.rms_before, std::sqrt(sq_before[static_cast<std::size_t>(j)] / n_before));
+    if (n_after > 0 && !fw::inMask(passive_mask, j)) {
+      res.rms_after = std::max(res.rms_after, std::sqrt(sq_after[static_cast<std::size_t>(j)] / n_after));
+    }
+  }
+  return res;
+}
+
+fw::TdVdcParams exactParams() {
+  fw::TdVdcParams p;
+  p.coulomb_compensation = false;  // the ideal plant has no friction
+  return p;
+}
+
+TEST(TdVdc, TracksFullyActuatedThenWithJoint5Passive) {
+  const TrackResult r = track(exactParams(), 2.0, 4.0, 1u << 4);
+  std::printf("RMS active-joint error: before %.2e rad, after %.2e rad; Theorem-1 residual %.2e N m; "
+              "torque jump at the switch %.3f N m\n",
+              r.rms_before, r.rms_after, r.max_theorem1_residual_Nm, r.max_jump_at_switch_Nm);
+  ASSERT_TRUE(r.finite);
+  // control.md §14 prototype: 7e-7 .. 1.2e-5 rad before, 1.2e-6 .. 3.4e-5 after.
+  EXPECT_LE(r.rms_before, 5e-5);
+  EXPECT_LE(r.rms_after, 2e-4);
+  EXPECT_LE(r.max_theorem1_residual_Nm, 1e-9);
+  EXPECT_EQ(r.max_passive_command_Nm, 0.0);
+}
+
+TEST(TdVdc, AnyPassiveSetTwoJoints) {
+  const TrackResult r = track(exactParams(), 1.0, 2.5, (1u << 4) | (1u << 5));
+  std::printf("joints 5+6 passive: RMS active-joint error after %.2e rad, Theorem-1 residual %.2e N m\n", r.rms_after,
+              r.max_theorem1_residual_Nm);
+  ASSERT_TRUE(r.finite);
+  EXPECT_LE(r.max_theorem1_residual_Nm, 1e-9);
+  EXPECT_LE(r.rms_after, 1e-3);
+}
+
+TEST(TdVdc, BadParametersAreRefusedWithKeyAndRange) {
+  auto refusal = [](fw::TdVdcParams p) -> std::string {
+    try {
+      fw::TdVdcController c(test::paperModel(), p);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "accepted";
+  };
+  fw::TdVdcParams p;
+  p.gamma = 2.0;
+  EXPECT_THAT(refusal(p), HasSubstr("gamma = 2 is not allowed: expected a scale in (0, 2)"));
+  p = {};
+  p.gamma = 0.0;
+  EXPECT_THAT(refusal(p), HasSubstr("gamma = 0"));
+  p = {};
+  p.kv_per_s = -1.0;
+  EXPECT_THAT(refusal(p), HasSubstr("kv_per_s = -1"));
+  p = {};
+  p.lambda_per_s = std::nan("");
+  EXPECT_THAT(refusal(p), HasSubstr("lambda_per_s = nan"));
+  p = {};
+  p.tde_filter_hz = 6000.0;
+  EXPECT_THAT(refusal(p), HasSubstr("tde_filter_hz = 6000"));
+}
+
+}  // namespace
+}  // namespace tdvdc
