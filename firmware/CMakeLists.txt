@@ -2,7 +2,11 @@
 add_library(firmware
   src/chain.cpp
   src/dynamics.cpp
+  src/kinematics.cpp
+  src/baselines.cpp
   src/tdvdc.cpp
+  src/trajectory.cpp
+  src/cartesian_task.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)

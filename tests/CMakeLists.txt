@@ -1,6 +1,10 @@
 find_package(GTest 1.12 REQUIRED)
 include(GoogleTest)
 
+# The malloc-level allocation counter the no-allocation tests share.
+add_library(tdvdc_alloc_counter OBJECT alloc_counter.cpp)
+target_link_libraries(tdvdc_alloc_counter PRIVATE tdvdc_warnings)
+
 # One executable per area; ctest sees every TEST() separately.
 function(tdvdc_test name)
   add_executable(${name} ${ARGN})
@@ -13,6 +17,8 @@ tdvdc_test(test_model_file test_model_file.cpp)
 tdvdc_test(test_kinematics_dynamics test_kinematics_dynamics.cpp)
 tdvdc_test(test_plant test_plant.cpp)
 tdvdc_test(test_sim_drives test_sim_drives.cpp)
+tdvdc_test(test_ik_jacobian test_ik_jacobian.cpp)
+tdvdc_test(test_baselines test_baselines.cpp)
 
 # The demo (README's first command until the controller lands) must run and end well.
 add_test(NAME tdvdc_demo_runs COMMAND tdvdc demo --duration 2.5 --fault-time 1.0)
@@ -20,3 +26,5 @@ set_tests_properties(tdvdc_demo_runs PROPERTIES PASS_REGULAR_EXPRESSION "drive 5
 add_test(NAME tdvdc_rejects_bad_fault_joint COMMAND tdvdc demo --fault-joint 7)
 set_tests_properties(tdvdc_rejects_bad_fault_joint PROPERTIES WILL_FAIL TRUE)
 tdvdc_test(test_tdvdc test_tdvdc.cpp)
+tdvdc_test(test_no_alloc test_no_alloc.cpp)
+target_link_libraries(test_no_alloc PRIVATE tdvdc_alloc_counter)

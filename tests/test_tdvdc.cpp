@@ -232,3 +232,69 @@ TEST(TdVdc, BadParametersAreRefusedWithKeyAndRange) {
 
 }  // namespace
 }  // namespace tdvdc
+
+namespace tdvdc {
+namespace {
+
+// Convergence from an offset, exact model, from rest. With the joint-level TDE the loop is
+//   Mbar(q) ds/dt + sum_i J_i^T Mbar_i Jdot_i s = -kv Mbar(q) s,
+// the coupling term appearing because VDC's required accelerations Ar_i carry Jdot qdr where the
+// actual ones carry Jdot qd (TD-VDC has no C_i Vr_i term to complete it to a skew C(q, qd) s).
+// So e(t) follows the designed e0 (kv e^-lt - l e^-kv t) / (kv - l) on the heavy joints and is
+// slower on the light, strongly coupled wrist; the joint-side gain kj of eq. (8) speeds the
+// wrist back up (it adds kj / Mbar_jj to its rate).
+struct Convergence {
+  fw::JointVec e_02, e_05;
+};
+
+Convergence convergeFromOffset(double kj) {
+  const fw::RobotModel model = test::paperModel();
+  sim::SimulatedDrives drives(model, sim::SimOptions::ideal());
+  fw::TdVdcParams p;
+  p.coulomb_compensation = false;
+  p.kj_Nms_per_rad = kj;
+  fw::TdVdcController ctl(model, p);
+  fw::JointVec q_ref;
+  q_ref << 0.0, -1.2006, 1.4005, -1.7707, -1.5708, 0.0;
+  hal::BusFeedback fb;
+  drives.reset(q_ref + fw::JointVec::Constant(0.02), fw::JointVec::Zero(), fb);
+  ctl.reset(q_ref + fw::JointVec::Constant(0.02), fw::JointVec::Zero(), fw::JointVec::Zero());
+  fw::ControlOutput out;
+  hal::BusCommands cmd;
+  Convergence c;
+  for (int k = 1; k <= 5000; ++k) {
+    fw::ControlInput in;
+    for (int j = 0; j < 6; ++j) {
+      in.q_rad[j] = fb.drive[static_cast<std::size_t>(j)].position_rad;
+      in.qd_rad_s[j] = fb.drive[static_cast<std::size_t>(j)].velocity_rad_s;
+    }
+    in.ref.q_rad = q_ref;
+    ctl.step(in, out);
+    for (std::size_t j = 0; j < 6; ++j) cmd.drive[j] = {out.tau_Nm[static_cast<int>(j)], true, false};
+    drives.cycle(cmd, fb);
+    if (k == 2000) c.e_02 = q_ref - drives.plant().position();
+  }
+  c.e_05 = q_ref - drives.plant().position();
+  return c;
+}
+
+TEST(TdVdc, ConvergesFromAnOffsetAtTheDesignedRateOnTheHeavyJoints) {
+  const fw::TdVdcParams p;
+  const double l = p.lambda_per_s, kv = p.kv_per_s, t = 0.2;
+  const double designed = -0.02 * (kv * std::exp(-l * t) - l * std::exp(-kv * t)) / (kv - l);
+  const Convergence c = convergeFromOffset(0.0);
+  const Convergence fast = convergeFromOffset(0.5);
+  std::printf("e(0.2 s) kj = 0:   %.2e %.2e %.2e %.2e %.2e %.2e rad (designed %.2e)\n", c.e_02[0], c.e_02[1], c.e_02[2],
+              c.e_02[3], c.e_02[4], c.e_02[5], designed);
+  std::printf("e(0.2 s) kj = 0.5: %.2e %.2e %.2e %.2e %.2e %.2e rad\n", fast.e_02[0], fast.e_02[1], fast.e_02[2],
+              fast.e_02[3], fast.e_02[4], fast.e_02[5]);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(c.e_02[j], designed, 0.35 * std::abs(designed)) << "joint " << j + 1;
+  for (int j = 3; j < 6; ++j) {
+    EXPECT_LT(std::abs(c.e_02[j]), 4.0 * std::abs(designed)) << "joint " << j + 1;
+    EXPECT_LT(std::abs(fast.e_02[j]), 0.6 * std::abs(c.e_02[j])) << "kj speeds up joint " << j + 1;
+  }
+  EXPECT_LT(c.e_05.lpNorm<Eigen::Infinity>(), 5e-5);
+}
+
+}  // namespace
+}  // namespace tdvdc

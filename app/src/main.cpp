@@ -1,16 +1,25 @@
 // tdvdc: the command-line program. Sub-commands:
 //   demo   the simulated arm under gravity with a joint-5 actuator failure (the main job until
 //          the TD-VDC controller lands)
+//   scenario  run every controller a scenario lists in simulated time: the main job
 //   mjcf   print the MuJoCo model generated from a model file
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli.hpp"
 #include "config/config_error.hpp"
 #include "config/model_file.hpp"
+#include "config/scenario_file.hpp"
 #include "demo.hpp"
+#include "report.hpp"
+#include "runner.hpp"
+#include "tune.hpp"
 #include "tdvdc/sim_hal/mjcf.hpp"
 
 namespace {
@@ -21,10 +30,87 @@ constexpr const char* kUsage =
     "  demo [--plant-model F] [--nominal-model F] [--sensing ideal|realistic] [--duration S]\n"
     "       [--fault-time S] [--fault-joint N]\n"
     "       simulated UR10 holding a pose under gravity; joint N's actuator dies at S seconds\n"
+    "  scenario FILE --out DIR [--controllers a,b,...] [--no-plots]\n"
+    "       run the scenario's controllers in simulated time; print a table like the paper's\n"
+    "       Table 2 and write DIR/results.json, DIR/<controller>.csv and plots\n"
+    "  tune --scenario FILE --controller NAME --out DIR\n"
+    "       the gain sweep behind the scenario gains (docs/tuning.md)\n"
     "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
     "  help               this text\n";
 
 const std::string kDataDir = TDVDC_DATA_DIR;
+
+std::vector<std::string> splitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t comma = s.find(',', start);
+    out.push_back(s.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+// Runs the given controllers of a scenario, in parallel over the machine's cores.
+std::vector<tdvdc::app::RunResult> runAll(const tdvdc::config::Scenario& s, const std::vector<std::string>& names) {
+  std::vector<tdvdc::app::RunResult> results(names.size());
+  std::vector<std::string> errors(names.size());
+  const std::size_t workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(), static_cast<unsigned>(names.size())));
+  std::vector<std::thread> pool;
+  for (std::size_t w = 0; w < workers; ++w) {
+    pool.emplace_back([&, w] {
+      for (std::size_t i = w; i < names.size(); i += workers) {
+        try {
+          results[i] = tdvdc::app::runController(s, names[i]);
+        } catch (const std::exception& e) {
+          errors[i] = e.what();
+        }
+      }
+    });
+  }
+  for (auto& t : pool) t.join();
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (!errors[i].empty()) throw std::runtime_error("controller " + names[i] + ": " + errors[i]);
+  }
+  return results;
+}
+
+int runScenario(const std::vector<std::string>& rest) {
+  if (rest.empty() || rest[0].rfind("--", 0) == 0) throw tdvdc::app::UsageError("scenario needs a scenario file");
+  const std::vector<std::string> opts_args(rest.begin() + 1, rest.end());
+  const tdvdc::app::Options opt(opts_args, {"--out", "--controllers"}, {"--no-plots"});
+  if (!opt.has("--out")) throw tdvdc::app::UsageError("scenario needs --out DIR");
+  const tdvdc::config::Scenario s = tdvdc::config::loadScenario(rest[0]);
+  std::vector<std::string> names = s.controllers.names();
+  if (opt.has("--controllers")) {
+    names = splitList(opt.get("--controllers", ""));
+    for (const std::string& n : names) {
+      const auto listed = s.controllers.names();
+      if (std::find(listed.begin(), listed.end(), n) == listed.end()) {
+        std::string all;
+        for (const auto& l : listed) all += (all.empty() ? "" : ", ") + l;
+        throw tdvdc::app::UsageError("option --controllers: '" + n + "' is not listed in " + rest[0] + " (listed: " + all + ")");
+      }
+    }
+  }
+  const std::string out = opt.get("--out", "");
+  std::filesystem::create_directories(out);
+  const auto wall0 = std::chrono::steady_clock::now();
+  const std::vector<tdvdc::app::RunResult> results = runAll(s, names);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  tdvdc::app::printTable(s, results);
+  tdvdc::app::writeResultsJson(s, results, out + "/results.json");
+  for (const auto& r : results) tdvdc::app::writeSeriesCsv(r, out + "/" + r.controller + ".csv");
+  std::printf("\n%zu controllers x %.1f s simulated in %.2f s wall (%.1fx real time); wrote %s/results.json and CSVs\n",
+              results.size(), s.duration_s, wall, static_cast<double>(results.size()) * s.duration_s / wall, out.c_str());
+  bool plots_ok = true;
+  if (!opt.has("--no-plots")) {
+    plots_ok = tdvdc::app::writePlots(s, results, out);
+    if (plots_ok) std::printf("plots: %s/<controller>_{joint_errors,cartesian,torques}.png, cartesian_error_all.png\n", out.c_str());
+  }
+  return plots_ok ? 0 : 1;
+}
 
 int run(const std::vector<std::string>& args) {
   if (args.empty() || args[0] == "help" || args[0] == "--help" || args[0] == "-h") {
@@ -52,6 +138,17 @@ int run(const std::vector<std::string>& args) {
     }
     d.fault_joint = static_cast<int>(joint);
     return tdvdc::app::runDemo(d);
+  }
+  if (command == "scenario") return runScenario(rest);
+  if (command == "tune") {
+    const tdvdc::app::Options opt(rest, {"--scenario", "--controller", "--out"}, {});
+    for (const char* k : {"--scenario", "--controller", "--out"}) {
+      if (!opt.has(k)) throw tdvdc::app::UsageError(std::string("tune needs ") + k);
+    }
+    tdvdc::app::TuneOptions t;
+    t.controller = opt.get("--controller", "");
+    t.out_dir = opt.get("--out", "");
+    return tdvdc::app::runTune(tdvdc::config::loadScenario(opt.get("--scenario", "")), t);
   }
   if (command == "mjcf") {
     const tdvdc::app::Options opt(rest, {"--model"}, {});

@@ -1,0 +1,60 @@
+// Scenario files (docs/scenarios/*.yaml, format in docs/scenario_format.md): everything one run
+// of the case study needs: models, plant realism, disturbance, trajectory, faults, controllers
+// and their gains. Loaded and validated completely before any run starts.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tdvdc/firmware/baselines.hpp"
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/robot_model.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
+#include "tdvdc/firmware/trajectory.hpp"
+#include "tdvdc/sim_hal/sim_options.hpp"
+
+namespace tdvdc::config {
+
+// The controllers a scenario can list, in the order the reports use.
+inline const std::vector<std::string> kControllerNames = {"td_vdc", "smc_pflc", "ctc", "pd_g"};
+
+struct ControllerSet {
+  std::optional<fw::TdVdcParams> td_vdc;
+  std::optional<fw::SmcPflcParams> smc_pflc;
+  std::optional<fw::ComputedTorqueParams> ctc;
+  std::optional<fw::PdGravityParams> pd_g;
+  [[nodiscard]] std::vector<std::string> names() const;  // the listed ones, in report order
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string source_path;
+  double period_s = 1e-4;
+  double duration_s = 8.0;
+  std::string plant_model_path;
+  std::string nominal_model_path;
+  fw::RobotModel plant_model;
+  fw::RobotModel nominal_model;
+  sim::SimOptions sim;  // includes the faults and the disturbance
+  fw::JointVec initial_offset_rad = fw::JointVec::Zero();
+  std::vector<fw::Waypoint> waypoints;
+  fw::Mat3 flange_orientation_W = fw::Mat3::Identity();
+  fw::JointVec ik_branch_guess_rad = fw::JointVec::Zero();
+  fw::CartesianTaskParams task;
+  double lambda_per_s = 20.0;  // shared by every controller (control.md §11)
+  // First-order low-pass on the measured joint velocities, applied before every controller and
+  // the task alike (0 = off): encoder-differentiated velocity needs it (control.md §16).
+  double velocity_filter_hz = 0.0;
+  ControllerSet controllers;
+};
+
+// Throws ConfigError naming the file, key, value and what is allowed. Model paths are relative
+// to the scenario file's directory.
+Scenario loadScenario(const std::string& path);
+Scenario parseScenario(const std::string& yaml_text, const std::string& source_name,
+                       const std::string& base_dir);
+
+}  // namespace tdvdc::config

@@ -1,0 +1,160 @@
+#include "report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace tdvdc::app {
+
+namespace {
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+template <std::size_t N>
+std::string arr(const std::array<double, N>& a) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < N; ++i) s += (i ? ", " : "") + num(a[i]);
+  return s + "]";
+}
+
+std::ofstream openOut(const std::string& path) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("cannot write " + path);
+  return f;
+}
+
+}  // namespace
+
+void printTable(const config::Scenario& s, const std::vector<RunResult>& results) {
+  std::printf("\nscenario %s: %s\n", s.name.c_str(), s.description.c_str());
+  std::printf("period %.0e s, %.1f s simulated, lambda = %.1f 1/s, plant %s, nominal %s\n\n", s.period_s, s.duration_s,
+              s.lambda_per_s, s.plant_model.name.c_str(), s.nominal_model.name.c_str());
+  std::printf("%-9s %9s %9s %9s %7s %12s %12s %12s %12s %7s %7s %7s\n", "control", "RMSe x", "RMSe y", "RMSe z", "t_c",
+              "max|e_a|", "post RMSe", "post max", "passive", "finite", "in lim", "wall");
+  std::printf("%-9s %9s %9s %9s %7s %12s %12s %12s %12s %7s %7s %7s\n", "", "[mm]", "[mm]", "[mm]", "[s]",
+              "t>=t_c [rad]", "[mm]", "[mm]", "exc. [rad]", "", "", "[s]");
+  for (const RunResult& r : results) {
+    const RunMetrics& m = r.metrics;
+    std::printf("%-9s %9.4f %9.4f %9.4f %7.3f %12.3e %12.5f %12.5f %12.3e %7s %7s %7.2f\n", r.controller.c_str(),
+                1e3 * m.rmse_m[0], 1e3 * m.rmse_m[1], 1e3 * m.rmse_m[2], m.t_c_s, m.max_active_err_after_tc_rad,
+                1e3 * m.post_fault_cart_rmse_m, 1e3 * m.post_fault_cart_max_m, m.max_passive_excursion_rad,
+                m.finite ? "yes" : "NO", m.within_torque_limits ? "yes" : "no", m.wall_s);
+  }
+  for (const RunResult& r : results) {
+    const RunMetrics& m = r.metrics;
+    std::printf("%-9s peak |tau| [N m]: %.1f %.1f %.1f %.2f %.2f %.2f", r.controller.c_str(), m.peak_torque_Nm[0],
+                m.peak_torque_Nm[1], m.peak_torque_Nm[2], m.peak_torque_Nm[3], m.peak_torque_Nm[4], m.peak_torque_Nm[5]);
+    if (!m.finite) std::printf("  DIVERGED at t = %.4f s", m.diverged_at_s);
+    if (!m.converged) std::printf("  (did not settle within 2 %% before the fault)");
+    if (r.controller == "td_vdc" && m.fault_time_s >= 0.0) {
+      std::printf("  Theorem-1 residual max %.1e N m", m.max_passive_required_torque_Nm);
+    }
+    std::printf("\n");
+  }
+}
+
+void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& path) {
+  std::ofstream f = openOut(path);
+  f << "{\"scenario\": \"" << s.name << "\", \"period_s\": " << num(s.period_s) << ", \"duration_s\": "
+    << num(s.duration_s) << ", \"lambda_per_s\": " << num(s.lambda_per_s) << ", \"controllers\": {";
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const RunMetrics& m = results[i].metrics;
+    f << (i ? ", " : "") << "\n  \"" << results[i].controller << "\": {"
+      << "\"rmse_m\": " << arr(m.rmse_m) << ", \"t_c_s\": " << num(m.t_c_s)
+      << ", \"converged\": " << (m.converged ? "true" : "false")
+      << ", \"max_active_err_after_tc_rad\": " << num(m.max_active_err_after_tc_rad)
+      << ", \"max_passive_excursion_rad\": " << num(m.max_passive_excursion_rad)
+      << ", \"peak_torque_Nm\": " << arr(m.peak_torque_Nm)
+      << ", \"post_fault_cart_rmse_m\": " << num(m.post_fault_cart_rmse_m)
+      << ", \"post_fault_cart_max_m\": " << num(m.post_fault_cart_max_m)
+      << ", \"max_passive_required_torque_Nm\": " << num(m.max_passive_required_torque_Nm)
+      << ", \"finite\": " << (m.finite ? "true" : "false")
+      << ", \"diverged_at_s\": " << (m.finite ? "null" : num(m.diverged_at_s))
+      << ", \"within_torque_limits\": " << (m.within_torque_limits ? "true" : "false")
+      << ", \"fault_time_s\": " << (m.fault_time_s < 0.0 ? "null" : num(m.fault_time_s))
+      << ", \"wall_s\": " << num(m.wall_s) << "}";
+  }
+  f << "\n}}\n";
+}
+
+void writeSeriesCsv(const RunResult& r, const std::string& path) {
+  std::ofstream f = openOut(path);
+  f.precision(10);
+  f << "t_s,pd_x_m,pd_y_m,pd_z_m,p_x_m,p_y_m,p_z_m";
+  for (int j = 1; j <= 6; ++j) f << ",e" << j << "_rad";
+  for (int j = 1; j <= 6; ++j) f << ",q" << j << "_rad";
+  for (int j = 1; j <= 6; ++j) f << ",tau" << j << "_Nm";
+  f << ",passive_mask\n";
+  const RunSeries& s = r.series;
+  for (std::size_t i = 0; i < s.t_s.size(); ++i) {
+    f << s.t_s[i];
+    for (double v : s.p_desired_m[i]) f << ',' << v;
+    for (double v : s.p_actual_m[i]) f << ',' << v;
+    for (double v : s.joint_err_rad[i]) f << ',' << v;
+    for (double v : s.q_rad[i]) f << ',' << v;
+    for (double v : s.tau_Nm[i]) f << ',' << v;
+    f << ',' << s.passive_mask[i] << '\n';
+  }
+}
+
+bool writePlots(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& out_dir) {
+  const std::string script_path = out_dir + "/plots.gp";
+  {
+    std::ofstream g = openOut(script_path);
+    g << "set terminal pngcairo size 1200,800 font ',10'\nset datafile separator ','\nset key outside right\n"
+         "set grid\nset xlabel 't [s]'\n";
+    for (const RunResult& r : results) {
+      const std::string csv = out_dir + "/" + r.controller + ".csv";
+      const double tf = r.metrics.fault_time_s;
+      const std::string fault_line =
+          tf >= 0.0 ? "set arrow 1 from " + num(tf) + ", graph 0 to " + num(tf) + ", graph 1 nohead dt 2 lc rgb 'red'\n"
+                    : "unset arrow 1\n";
+      g << fault_line;
+      // Figure 5/6 analogue: joint errors.
+      g << "set output '" << out_dir << "/" << r.controller << "_joint_errors.png'\n"
+        << "set title '" << s.name << ": " << r.controller << " joint errors q_ref - q (fault: dashed red)'\n"
+        << "set ylabel 'error [rad]'\nplot";
+      for (int j = 1; j <= 6; ++j) g << (j > 1 ? "," : "") << " '" << csv << "' using 1:" << 7 + j << " every ::1 with lines title 'e" << j << "'";
+      g << "\n";
+      // Figure 7 analogue: Cartesian path, desired vs actual.
+      g << "set output '" << out_dir << "/" << r.controller << "_cartesian.png'\n"
+        << "set title '" << s.name << ": " << r.controller << " flange position, desired (dashed) vs actual'\n"
+        << "set ylabel 'position [m]'\nplot";
+      const char* axis[3] = {"x", "y", "z"};
+      for (int a = 0; a < 3; ++a) {
+        g << (a ? "," : "") << " '" << csv << "' using 1:" << 2 + a << " every ::1 with lines dt 2 title '" << axis[a]
+          << " desired', '" << csv << "' using 1:" << 5 + a << " every ::1 with lines title '" << axis[a] << " actual'";
+      }
+      g << "\n";
+      g << "set output '" << out_dir << "/" << r.controller << "_torques.png'\n"
+        << "set title '" << s.name << ": " << r.controller << " joint torque commands'\nset ylabel 'torque [N m]'\nplot";
+      for (int j = 1; j <= 6; ++j) g << (j > 1 ? "," : "") << " '" << csv << "' using 1:" << 19 + j << " every ::1 with lines title 'tau" << j << "'";
+      g << "\n";
+    }
+    g << "unset arrow 1\nset output '" << out_dir << "/cartesian_error_all.png'\n"
+      << "set title '" << s.name << ": Cartesian error norm, all controllers'\nset ylabel '|p_d - p| [m]'\nset logscale y\nplot";
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      const std::string csv = out_dir + "/" + results[i].controller + ".csv";
+      g << (i ? "," : "") << " '" << csv << "' using 1:(sqrt(($2-$5)**2+($3-$6)**2+($4-$7)**2)) every ::1 with lines title '"
+        << results[i].controller << "'";
+    }
+    g << "\n";
+  }
+  const std::string cmd = "gnuplot '" + script_path + "' 2>'" + out_dir + "/plots.log'";
+  if (std::system(cmd.c_str()) != 0) {
+    std::fprintf(stderr, "tdvdc: gnuplot failed (see %s/plots.log); results.json and the CSVs are written\n", out_dir.c_str());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace tdvdc::app

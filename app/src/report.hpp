@@ -1,0 +1,20 @@
+// What the main job prints and writes: a table like the paper's Table 2, results.json, one CSV
+// time series per controller, and gnuplot figures like the paper's Figures 5-7.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "config/scenario_file.hpp"
+#include "runner.hpp"
+
+namespace tdvdc::app {
+
+void printTable(const config::Scenario& s, const std::vector<RunResult>& results);
+// Keys documented in docs/results_format.md.
+void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& path);
+void writeSeriesCsv(const RunResult& r, const std::string& path);
+// Runs gnuplot (pngcairo); returns false with a message on stderr if it fails.
+bool writePlots(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& out_dir);
+
+}  // namespace tdvdc::app

@@ -1,0 +1,172 @@
+#include "runner.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/chain.hpp"
+#include "tdvdc/sim_hal/sim_drives.hpp"
+
+namespace tdvdc::app {
+
+namespace {
+
+std::unique_ptr<fw::Controller> makeController(const config::Scenario& s, const std::string& name) {
+  const auto& c = s.controllers;
+  if (name == "td_vdc" && c.td_vdc) return std::make_unique<fw::TdVdcController>(s.nominal_model, *c.td_vdc);
+  if (name == "smc_pflc" && c.smc_pflc) return std::make_unique<fw::SmcPflcController>(s.nominal_model, *c.smc_pflc);
+  if (name == "ctc" && c.ctc) return std::make_unique<fw::ComputedTorqueController>(s.nominal_model, *c.ctc);
+  if (name == "pd_g" && c.pd_g) return std::make_unique<fw::PdGravityController>(s.nominal_model, *c.pd_g);
+  throw std::invalid_argument("scenario " + s.name + " does not list controller '" + name + "'");
+}
+
+bool isDead(sim::FaultKind k) {
+  return k == sim::FaultKind::kActuatorDeadReported || k == sim::FaultKind::kActuatorDeadSilent;
+}
+
+}  // namespace
+
+RunResult runController(const config::Scenario& s, const std::string& name, int record_every) {
+  RunResult result;
+  result.controller = name;
+  RunMetrics& m = result.metrics;
+  const auto wall0 = std::chrono::steady_clock::now();
+
+  std::unique_ptr<fw::Controller> ctl = makeController(s, name);
+  sim::SimulatedDrives drives(s.plant_model, s.sim);
+  const fw::CubicPath path(s.waypoints);
+  fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+  const fw::Chain plant_chain = fw::makeChain(s.plant_model);
+  const double T = s.period_s;
+  const auto steps = static_cast<long>(std::llround(s.duration_s / T));
+
+  // Until the fault monitor lands, the controller learns of a dead actuator at the instant it
+  // dies (control.md §13.5); the other fault kinds are not acted on here.
+  std::vector<std::pair<long, int>> switches;  // (cycle, joint index)
+  for (const sim::FaultSpec& f : s.sim.faults) {
+    if (!isDead(f.kind)) continue;
+    const long c = f.at_cycle >= 0 ? static_cast<long>(f.at_cycle) : static_cast<long>(std::ceil(f.at_s / T - 1e-9));
+    switches.emplace_back(c, f.joint - 1);
+    if (m.fault_time_s < 0.0 || static_cast<double>(c) * T < m.fault_time_s) m.fault_time_s = static_cast<double>(c) * T;
+  }
+  const long fault_cycle = m.fault_time_s < 0.0 ? steps : static_cast<long>(std::llround(m.fault_time_s / T));
+
+  const fw::JointVec q0 = task.startJoints() + s.initial_offset_rad;
+  hal::BusFeedback fb;
+  drives.reset(q0, fw::JointVec::Zero(), fb);
+  ctl->reset(q0, fw::JointVec::Zero(), fw::JointVec::Zero());
+
+  std::vector<double> cart_err_norm(static_cast<std::size_t>(steps), 0.0);
+  std::vector<double> active_err(static_cast<std::size_t>(steps), 0.0);
+  std::array<double, 3> sum_sq{};
+  double post_sq = 0.0;
+  long post_n = 0;
+  fw::JointVec q_at_fault = fw::JointVec::Zero();
+  fw::JointMask passive = fw::kNoJoints;
+  fw::JointReference ref;
+  fw::ControlOutput out;
+  hal::BusCommands cmd;
+  const std::size_t rows = static_cast<std::size_t>(steps / record_every + 1);
+  RunSeries& ser = result.series;
+  ser.t_s.reserve(rows);
+  const double alpha_v =
+      s.velocity_filter_hz > 0.0 ? 1.0 - std::exp(-2.0 * 3.141592653589793 * s.velocity_filter_hz * T) : 1.0;
+  fw::JointVec qd = fw::JointVec::Zero();  // (filtered) measured velocity
+  long k = 0;
+  for (; k < steps; ++k) {
+    const double t = static_cast<double>(k) * T;
+    fw::JointVec q;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      q[j] = fb.drive[static_cast<std::size_t>(j)].position_rad;
+      const double v = fb.drive[static_cast<std::size_t>(j)].velocity_rad_s;
+      qd[j] = k == 0 ? v : qd[j] + alpha_v * (v - qd[j]);
+    }
+    for (const auto& [c, joint] : switches) {
+      if (c == k) {
+        passive = static_cast<fw::JointMask>(passive | (1u << joint));
+        ctl->setPassive(passive, q, qd);
+      }
+    }
+    if (k == fault_cycle) q_at_fault = drives.plant().position();
+    task.update(t, passive, q, qd, ref);
+    fw::ControlInput in;
+    in.q_rad = q;
+    in.qd_rad_s = qd;
+    in.ref = ref;
+    in.dt_s = T;
+    ctl->step(in, out);
+
+    // Ground truth at time t (before this period is integrated).
+    const fw::JointVec q_true = drives.plant().position();
+    const fw::Vec3 p_true = fw::flangePose(plant_chain, q_true).translation();
+    const fw::Vec3 e_cart = task.desired().p_W_m - p_true;
+    for (int a = 0; a < 3; ++a) sum_sq[static_cast<std::size_t>(a)] += e_cart[a] * e_cart[a];
+    cart_err_norm[static_cast<std::size_t>(k)] = e_cart.norm();
+    double worst = 0.0;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      if (fw::inMask(passive, j)) {
+        m.max_passive_excursion_rad = std::max(m.max_passive_excursion_rad, std::abs(q_true[j] - q_at_fault[j]));
+      } else {
+        worst = std::max(worst, std::abs(ref.q_rad[j] - q_true[j]));
+      }
+      m.peak_torque_Nm[static_cast<std::size_t>(j)] =
+          std::max(m.peak_torque_Nm[static_cast<std::size_t>(j)], std::abs(out.tau_Nm[j]));
+    }
+    active_err[static_cast<std::size_t>(k)] = worst;
+    if (k >= fault_cycle) {
+      post_sq += e_cart.squaredNorm();
+      ++post_n;
+      m.post_fault_cart_max_m = std::max(m.post_fault_cart_max_m, e_cart.norm());
+    }
+    if (out.saturated != fw::kNoJoints) m.within_torque_limits = false;
+    m.max_passive_required_torque_Nm = std::max(m.max_passive_required_torque_Nm, out.passive_required_torque_max_Nm);
+    if (k % record_every == 0) {
+      ser.t_s.push_back(t);
+      ser.p_desired_m.push_back({task.desired().p_W_m.x(), task.desired().p_W_m.y(), task.desired().p_W_m.z()});
+      ser.p_actual_m.push_back({p_true.x(), p_true.y(), p_true.z()});
+      std::array<double, 6> e{}, qa{}, tau{};
+      for (int j = 0; j < 6; ++j) {
+        e[static_cast<std::size_t>(j)] = ref.q_rad[j] - q_true[j];
+        qa[static_cast<std::size_t>(j)] = q_true[j];
+        tau[static_cast<std::size_t>(j)] = out.tau_Nm[j];
+      }
+      ser.joint_err_rad.push_back(e);
+      ser.q_rad.push_back(qa);
+      ser.tau_Nm.push_back(tau);
+      ser.passive_mask.push_back(passive);
+    }
+
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      cmd.drive[static_cast<std::size_t>(j)] = {out.tau_Nm[j], !fw::inMask(passive, j), false};
+    }
+    drives.cycle(cmd, fb);
+    if (!drives.plant().finite() || !out.tau_required_Nm.allFinite()) {
+      m.finite = false;
+      m.diverged_at_s = t;
+      ++k;
+      break;
+    }
+  }
+  const long n = k;
+  for (int a = 0; a < 3; ++a) m.rmse_m[static_cast<std::size_t>(a)] = std::sqrt(sum_sq[static_cast<std::size_t>(a)] / std::max(1L, n));
+  m.post_fault_cart_rmse_m = post_n > 0 ? std::sqrt(post_sq / static_cast<double>(post_n)) : 0.0;
+  // t_c: the first instant after which |e| stays below 2 % of |e(0)| until the fault.
+  const long window = std::min(n, fault_cycle);
+  const double threshold = 0.02 * cart_err_norm[0];
+  long last_above = -1;
+  for (long i = 0; i < window; ++i) {
+    if (cart_err_norm[static_cast<std::size_t>(i)] >= threshold) last_above = i;
+  }
+  m.converged = last_above + 1 < window;
+  m.t_c_s = static_cast<double>(last_above + 1) * T;
+  const long tc_cycle = last_above + 1;
+  for (long i = tc_cycle; i < n; ++i) {
+    m.max_active_err_after_tc_rad = std::max(m.max_active_err_after_tc_rad, active_err[static_cast<std::size_t>(i)]);
+  }
+  m.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return result;
+}
+
+}  // namespace tdvdc::app

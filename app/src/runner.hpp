@@ -1,0 +1,47 @@
+// Runs one controller on a scenario in simulated time (the simulated drives, the Cartesian task,
+// the controller) and measures what the paper's Table 2 reports, and more.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "config/scenario_file.hpp"
+
+namespace tdvdc::app {
+
+struct RunMetrics {
+  std::array<double, 3> rmse_m{};      // whole-run Cartesian RMSe per axis (34)
+  double t_c_s = 0.0;                  // 2 % settling time of the start-up transient
+  bool converged = false;              // the Cartesian error got below 2 % of its initial value before the fault
+  double max_active_err_after_tc_rad = 0.0;
+  double max_passive_excursion_rad = 0.0;
+  std::array<double, 6> peak_torque_Nm{};
+  double post_fault_cart_rmse_m = 0.0;
+  double post_fault_cart_max_m = 0.0;
+  double max_passive_required_torque_Nm = 0.0;  // Theorem-1 residual (TD-VDC), 0 for the others
+  bool finite = true;
+  double diverged_at_s = -1.0;         // < 0: never
+  bool within_torque_limits = true;    // no command was ever clamped
+  double wall_s = 0.0;
+  double fault_time_s = -1.0;          // first dead-actuator fault, < 0: none
+};
+
+// Decimated time series (every `record_every` cycles).
+struct RunSeries {
+  std::vector<double> t_s;
+  std::vector<std::array<double, 3>> p_desired_m, p_actual_m;
+  std::vector<std::array<double, 6>> joint_err_rad, q_rad, tau_Nm;
+  std::vector<int> passive_mask;
+};
+
+struct RunResult {
+  std::string controller;
+  RunMetrics metrics;
+  RunSeries series;
+};
+
+// Throws std::invalid_argument for a controller the scenario does not list.
+RunResult runController(const config::Scenario& scenario, const std::string& controller, int record_every = 10);
+
+}  // namespace tdvdc::app

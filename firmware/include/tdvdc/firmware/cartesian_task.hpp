@@ -1,0 +1,81 @@
+// The Cartesian task: turns the desired flange path (CubicPath, fixed orientation) into joint
+// references for the controllers, every cycle, allocation-free.
+//
+// Fully actuated: q_d = IK(p_d(t), R_d) on the branch nearest the previous sample,
+// qd_d = J^-1 [v_d; 0], qdd_d = J^-1 ([a_d; 0] - Jdot qd_d).
+//
+// With passive joints P (actuators dead): only the position can still be held. The active
+// joints' reference q_A is integrated by resolved rate on the 3 x n_A position Jacobian at the
+// *measured* passive positions (the paper: "the passive joint position is incorporated into the
+// inverse kinematics"):
+//   qd_A = J_A^+ (v_d + k_p (p_d - p(q_A, q_P)) - J_P qd_P) + (I - J_A^+ J_A) (qd_nom + k_n (q_nom - q_A))
+// with J_A^+ a damped pseudo-inverse and the redundancy of the remaining joints resolved by
+// holding the original (fully actuated) IK joint path q_nom in the null space; without that
+// feed-forward the reference of the joints above the passive one jumps at the fault
+// (control.md §16). qdd_A is the backward difference of qd_A, optionally low-pass filtered.
+#pragma once
+
+#include "tdvdc/firmware/chain.hpp"
+#include "tdvdc/firmware/controller.hpp"
+#include "tdvdc/firmware/kinematics.hpp"
+#include "tdvdc/firmware/trajectory.hpp"
+
+namespace tdvdc::fw {
+
+struct CartesianTaskParams {
+  double period_s = 1e-4;
+  double position_gain_per_s = 50.0;  // k_p: the reference's own position-error feedback
+  double null_gain_per_s = 10.0;      // k_n: pull towards the original joint path
+  double damping_m = 1e-4;            // damped least squares: (J J^T + mu^2 I)^-1
+  double passive_velocity_filter_hz = 0.0;  // low-pass on the measured passive velocities; 0 = off
+  double acceleration_filter_hz = 0.0;      // low-pass on qdd_A; 0 = off
+};
+
+void validate(const CartesianTaskParams& params);
+
+class CartesianTask {
+ public:
+  // Set-up: throws std::invalid_argument if the model is not UR-like, the parameters are bad,
+  // or the path leaves the workspace (checked by solving the IK along it every 1 ms), naming the
+  // time and the nearest waypoint.
+  CartesianTask(const RobotModel& nominal, const CubicPath& path, const Mat3& R_W_flange_desired,
+                const JointVec& q_branch_guess_rad, const CartesianTaskParams& params);
+
+  // Back to the start of the path (fully actuated, the IK branch of the guess).
+  void reset() noexcept;
+
+  // The reference for time t. `passive` joints take their measured position and velocity.
+  // Returns false (keeping the last reference) if the IK failed this cycle.
+  bool update(double t_s, JointMask passive, const JointVec& q_meas_rad, const JointVec& qd_meas_rad_s,
+              JointReference& ref) noexcept;
+
+  // The fully actuated IK joint path at the last update (the posture reference).
+  [[nodiscard]] const JointReference& nominal() const noexcept { return nominal_; }
+  // The desired flange position at the last update.
+  [[nodiscard]] const PathSample& desired() const noexcept { return desired_; }
+  [[nodiscard]] const Chain& chain() const noexcept { return chain_; }
+  [[nodiscard]] const JointVec& startJoints() const noexcept { return q_start_; }
+
+ private:
+  bool nominalReference(double t_s) noexcept;
+
+  Chain chain_;
+  UrInverseKinematics ik_;
+  CubicPath path_;
+  Mat3 R_d_;
+  CartesianTaskParams params_;
+  JointVec q_start_;
+  double alpha_qd_p_ = 1.0;
+  double alpha_qdd_ = 1.0;
+
+  // State.
+  PathSample desired_;
+  JointReference nominal_;
+  JointReference ref_;
+  JointMask passive_ = kNoJoints;
+  bool first_underactuated_ = true;
+  JointVec qd_passive_filt_ = JointVec::Zero();
+  JointVec qd_ref_prev_ = JointVec::Zero();
+};
+
+}  // namespace tdvdc::fw

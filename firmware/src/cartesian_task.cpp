@@ -1,0 +1,170 @@
+#include "tdvdc/firmware/cartesian_task.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/LU>
+
+namespace tdvdc::fw {
+
+namespace {
+
+double lowPassGain(double cutoff_hz, double period_s) {
+  return cutoff_hz <= 0.0 ? 1.0 : 1.0 - std::exp(-2.0 * std::numbers::pi * cutoff_hz * period_s);
+}
+
+void require(bool ok, const char* key, double v, const char* allowed) {
+  if (!ok || !std::isfinite(v)) {
+    std::ostringstream os;
+    os << "task parameter " << key << " = " << v << " is not allowed: expected " << allowed;
+    throw std::invalid_argument(os.str());
+  }
+}
+
+Eigen::Isometry3d pose(const Vec3& p, const Mat3& R) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R;
+  T.translation() = p;
+  return T;
+}
+
+}  // namespace
+
+void validate(const CartesianTaskParams& p) {
+  require(p.period_s > 0.0 && p.period_s <= 0.1, "period_s", p.period_s, "a period in (0, 0.1] s");
+  require(p.position_gain_per_s >= 0.0, "position_gain_per_s", p.position_gain_per_s, "a gain >= 0 1/s");
+  require(p.null_gain_per_s >= 0.0, "null_gain_per_s", p.null_gain_per_s, "a gain >= 0 1/s");
+  require(p.damping_m >= 0.0 && p.damping_m < 0.1, "damping_m", p.damping_m, "a damping in [0, 0.1) m");
+  const double nyquist = 0.5 / p.period_s;
+  require(p.passive_velocity_filter_hz >= 0.0 && p.passive_velocity_filter_hz < nyquist,
+          "passive_velocity_filter_hz", p.passive_velocity_filter_hz, "0 (off) or below 0.5 / period_s");
+  require(p.acceleration_filter_hz >= 0.0 && p.acceleration_filter_hz < nyquist, "acceleration_filter_hz",
+          p.acceleration_filter_hz, "0 (off) or below 0.5 / period_s");
+}
+
+CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, const Mat3& R_W_flange_desired,
+                             const JointVec& q_branch_guess_rad, const CartesianTaskParams& params)
+    : chain_(makeChain(nominal)), ik_(nominal), path_(path), R_d_(R_W_flange_desired), params_(params) {
+  validate(params_);
+  if (!R_d_.allFinite() || (R_d_.transpose() * R_d_ - Mat3::Identity()).norm() > 1e-9 || R_d_.determinant() < 0.0) {
+    throw std::invalid_argument("task: the desired flange orientation is not a rotation matrix");
+  }
+  alpha_qd_p_ = lowPassGain(params_.passive_velocity_filter_hz, params_.period_s);
+  alpha_qdd_ = lowPassGain(params_.acceleration_filter_hz, params_.period_s);
+  // The whole path must be reachable on one continuous IK branch.
+  JointVec q = q_branch_guess_rad;
+  if (!ik_.solveNearest(pose(path_.waypoint(0).p_W_m, R_d_), q, q)) {
+    std::ostringstream os;
+    os << "task: waypoint 0 at (" << path_.waypoint(0).p_W_m.transpose() << ") m is out of reach";
+    throw std::invalid_argument(os.str());
+  }
+  q_start_ = q;
+  const double dt = 1e-3;
+  for (double t = path_.startTime(); t <= path_.endTime() + 0.5 * dt; t += dt) {
+    const PathSample s = path_.sample(t);
+    JointVec q_next;
+    if (!ik_.solveNearest(pose(s.p_W_m, R_d_), q, q_next)) {
+      int k = 1;
+      while (k < path_.size() - 1 && t > path_.waypoint(k).t_s) ++k;
+      std::ostringstream os;
+      os << "task: the path leaves the workspace at t = " << t << " s, p = (" << s.p_W_m.transpose()
+         << ") m, on the way to waypoint " << k;
+      throw std::invalid_argument(os.str());
+    }
+    q = q_next;
+  }
+  reset();
+}
+
+void CartesianTask::reset() noexcept {
+  nominal_ = JointReference{};
+  nominal_.q_rad = q_start_;
+  desired_ = path_.sample(path_.startTime());
+  ref_ = nominal_;
+  passive_ = kNoJoints;
+  first_underactuated_ = true;
+  qd_passive_filt_.setZero();
+  qd_ref_prev_.setZero();
+}
+
+bool CartesianTask::nominalReference(double t_s) noexcept {
+  desired_ = path_.sample(t_s);
+  JointVec q;
+  if (!ik_.solveNearest(pose(desired_.p_W_m, R_d_), nominal_.q_rad, q)) return false;
+  Jacobian6 J;
+  flangeJacobian(chain_, q, J);
+  const Eigen::PartialPivLU<Mat6> J_lu(J);
+  Vec6 xd, xdd;
+  xd << desired_.v_W_m_s, Vec3::Zero();  // the orientation is held
+  const JointVec qd = J_lu.solve(xd);
+  const Vec6 bias = flangeSpatialAccelerationBias(chain_, q, qd);
+  xdd << desired_.a_W_m_s2, Vec3::Zero();
+  nominal_.q_rad = q;
+  nominal_.qd_rad_s = qd;
+  nominal_.qdd_rad_s2 = J_lu.solve(xdd - bias);
+  return nominal_.q_rad.allFinite() && nominal_.qd_rad_s.allFinite() && nominal_.qdd_rad_s2.allFinite();
+}
+
+bool CartesianTask::update(double t_s, JointMask passive, const JointVec& q_meas_rad,
+                           const JointVec& qd_meas_rad_s, JointReference& ref) noexcept {
+  const bool ok = nominalReference(t_s);
+  if (passive == kNoJoints) {
+    passive_ = kNoJoints;
+    first_underactuated_ = true;
+    if (ok) ref_ = nominal_;
+    ref = ref_;
+    return ok;
+  }
+  if (passive != passive_ || first_underactuated_) {
+    // Switch: the active joints' reference continues from where it was; the passive joints'
+    // velocity filter starts at their measured velocity.
+    qd_passive_filt_ = qd_meas_rad_s;
+    qd_ref_prev_ = ref_.qd_rad_s;
+    first_underactuated_ = false;
+    passive_ = passive;
+  }
+  qd_passive_filt_ += alpha_qd_p_ * (qd_meas_rad_s - qd_passive_filt_);
+
+  JointVec q_full = ref_.q_rad;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (inMask(passive, j)) q_full[j] = q_meas_rad[j];
+  }
+  Jacobian6 J;
+  flangeJacobian(chain_, q_full, J);
+  Eigen::Matrix<double, 3, kNumJoints> J_A = J.topRows<3>();
+  Vec3 Jp_qdp = Vec3::Zero();
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (inMask(passive, j)) {
+      Jp_qdp += J_A.col(j) * qd_passive_filt_[j];
+      J_A.col(j).setZero();
+    }
+  }
+  const Vec3 p = flangePose(chain_, q_full).translation();
+  const Vec3 xd = desired_.v_W_m_s + params_.position_gain_per_s * (desired_.p_W_m - p) - Jp_qdp;
+  const Mat3 A = J_A * J_A.transpose() + params_.damping_m * params_.damping_m * Mat3::Identity();
+  const Eigen::Matrix<double, kNumJoints, 3> J_pinv = J_A.transpose() * A.inverse();
+  JointMat N = JointMat::Identity() - J_pinv * J_A;
+  const JointVec posture = (ok ? nominal_.qd_rad_s : JointVec::Zero()) +
+                           params_.null_gain_per_s * (nominal_.q_rad - ref_.q_rad);
+  JointVec qd_ref = J_pinv * xd + N * posture;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (inMask(passive, j)) qd_ref[j] = qd_meas_rad_s[j];
+  }
+  const JointVec qdd_raw = (qd_ref - qd_ref_prev_) / params_.period_s;
+  ref_.qdd_rad_s2 += alpha_qdd_ * (qdd_raw - ref_.qdd_rad_s2);
+  ref_.qd_rad_s = qd_ref;
+  qd_ref_prev_ = qd_ref;
+  ref = ref_;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (inMask(passive, j)) ref.q_rad[j] = q_meas_rad[j];
+  }
+  // Integrate the active joints' reference for the next cycle.
+  for (int j = 0; j < kNumJoints; ++j) {
+    ref_.q_rad[j] = inMask(passive, j) ? q_meas_rad[j] : ref_.q_rad[j] + params_.period_s * qd_ref[j];
+  }
+  return ref_.q_rad.allFinite();
+}
+
+}  // namespace tdvdc::fw

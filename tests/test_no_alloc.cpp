@@ -1,0 +1,81 @@
+// The real-time path allocates nothing after initialisation: every controller's step in every
+// mode, and the Cartesian task, counted at the malloc level (alloc_counter.cpp).
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "alloc_counter.hpp"
+#include "tdvdc/firmware/baselines.hpp"
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
+#include "test_support.hpp"
+
+namespace tdvdc {
+namespace {
+
+TEST(AllocCounter, SeesAnAllocation) {
+  // The counter itself must work, or the zero counts below would mean nothing.
+  test::CountAllocations c;
+  auto p = std::make_unique<double[]>(16);
+  p[3] = 1.0;
+  EXPECT_GE(c.allocations(), 1);
+}
+
+// Steps a controller 10 000 times, switching passive sets on the way, and returns the count.
+long allocationsOfSteps(fw::Controller& ctl) {
+  fw::ControlInput in;
+  in.q_rad = test::loadedPose();
+  in.ref.q_rad = in.q_rad + fw::JointVec::Constant(0.01);
+  fw::ControlOutput out;
+  ctl.reset(in.q_rad, in.qd_rad_s, fw::JointVec::Zero());
+  ctl.step(in, out);  // first step outside the count (nothing should allocate there either)
+  test::CountAllocations count;
+  for (int k = 0; k < 10000; ++k) {
+    if (k == 2500) ctl.setPassive(1u << 4, in.q_rad, in.qd_rad_s);
+    if (k == 5000) ctl.setPassive((1u << 4) | (1u << 5), in.q_rad, in.qd_rad_s);
+    if (k == 7500) ctl.setPassive(fw::kNoJoints, in.q_rad, in.qd_rad_s);
+    in.qd_rad_s[0] = 1e-3 * k;
+    ctl.step(in, out);
+  }
+  return count.allocations();
+}
+
+TEST(NoAllocation, TdVdcStepInEveryMode) {
+  fw::TdVdcParams p;
+  p.velocity_filter_hz = 200;
+  p.tde_filter_hz = 100;
+  fw::TdVdcController c(test::paperModel(), p);
+  EXPECT_EQ(allocationsOfSteps(c), 0);
+}
+
+TEST(NoAllocation, BaselineStepsInEveryMode) {
+  const fw::RobotModel m = test::paperModel();
+  fw::SmcPflcController smc(m, fw::SmcPflcParams{});
+  fw::ComputedTorqueController ctc(m, fw::ComputedTorqueParams{});
+  fw::PdGravityController pd(m, fw::PdGravityParams{});
+  EXPECT_EQ(allocationsOfSteps(smc), 0);
+  EXPECT_EQ(allocationsOfSteps(ctc), 0);
+  EXPECT_EQ(allocationsOfSteps(pd), 0);
+}
+
+TEST(NoAllocation, CartesianTaskInBothModes) {
+  const fw::RobotModel m = test::paperModel();
+  const std::vector<fw::Waypoint> wps = {{fw::Vec3(-0.898, -0.164, 0.492), fw::Vec3::Zero(), 0.0},
+                                         {fw::Vec3(-0.898, -0.164, 0.292), fw::Vec3::Zero(), 1.5}};
+  fw::Mat3 R;
+  R << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+  fw::CartesianTask task(m, fw::CubicPath(wps), R, test::homePose(), fw::CartesianTaskParams{});
+  fw::JointReference ref;
+  fw::JointVec q = task.startJoints(), qd = fw::JointVec::Zero();
+  task.update(0.0, fw::kNoJoints, q, qd, ref);
+  test::CountAllocations count;
+  for (int k = 0; k < 10000; ++k) {
+    const fw::JointMask passive = k < 5000 ? fw::kNoJoints : fw::JointMask{1u << 4};
+    ASSERT_TRUE(task.update(1e-4 * k, passive, q, qd, ref));
+    q = ref.q_rad;
+  }
+  EXPECT_EQ(count.allocations(), 0);
+}
+
+}  // namespace
+}  // namespace tdvdc
