@@ -18,7 +18,9 @@ tdvdc_test(test_kinematics_dynamics test_kinematics_dynamics.cpp)
 tdvdc_test(test_plant test_plant.cpp)
 tdvdc_test(test_sim_drives test_sim_drives.cpp)
 tdvdc_test(test_ik_jacobian test_ik_jacobian.cpp)
+target_link_libraries(test_ik_jacobian PRIVATE tdvdc_alloc_counter)
 tdvdc_test(test_baselines test_baselines.cpp)
+target_link_libraries(test_baselines PRIVATE tdvdc_alloc_counter)
 
 # The demo (README's first command until the controller lands) must run and end well.
 add_test(NAME tdvdc_demo_runs COMMAND tdvdc demo --duration 2.5 --fault-time 1.0)
@@ -28,3 +30,11 @@ set_tests_properties(tdvdc_rejects_bad_fault_joint PROPERTIES WILL_FAIL TRUE)
 tdvdc_test(test_tdvdc test_tdvdc.cpp)
 tdvdc_test(test_no_alloc test_no_alloc.cpp)
 target_link_libraries(test_no_alloc PRIVATE tdvdc_alloc_counter)
+tdvdc_test(test_scenarios test_scenarios.cpp)
+target_link_libraries(test_scenarios PRIVATE tdvdc_app)
+
+# README's first command, end to end: the table, results.json, CSVs and plots.
+add_test(NAME main_job_paper_ur10_j5
+         COMMAND ${CMAKE_COMMAND} -DTDVDC=$<TARGET_FILE:tdvdc> -DSCENARIO=${TDVDC_DATA_DIR}/scenarios/paper_ur10_j5.yaml
+                 -DOUT=${CMAKE_BINARY_DIR}/test-out/paper_ur10_j5 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_main_job.cmake)
+set_tests_properties(main_job_paper_ur10_j5 PROPERTIES TIMEOUT 600)

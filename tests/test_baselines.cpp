@@ -6,13 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <initializer_list>
 #include <limits>
-#include <new>
+#include <memory>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -23,58 +22,11 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include "alloc_counter.hpp"
 #include "tdvdc/firmware/baselines.hpp"
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
 #include "test_support.hpp"
-
-// ---- global allocation counter (counts only while g_counting is set) ----------------------------
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-
-void* countedAlloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-
-void* countedAlignedAlloc(std::size_t n, std::align_val_t al) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const auto a = static_cast<std::size_t>(al);
-  const std::size_t size = ((n == 0 ? 1 : n) + a - 1) / a * a;
-  if (void* p = std::aligned_alloc(a, size)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t n) { return countedAlloc(n); }
-void* operator new[](std::size_t n) { return countedAlloc(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return countedAlloc(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  try {
-    return countedAlloc(n);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new(std::size_t n, std::align_val_t al) { return countedAlignedAlloc(n, al); }
-void* operator new[](std::size_t n, std::align_val_t al) { return countedAlignedAlloc(n, al); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace tdvdc {
 namespace {
@@ -648,36 +600,37 @@ TEST(Baselines, StepResetAndSetPassiveDoNotAllocate) {
   double checksum = 0.0;
 
   // The counter works.
-  g_allocations = 0;
-  g_counting = true;
-  static void* volatile sink = nullptr;
-  sink = ::operator new(16);
-  g_counting = false;
-  ::operator delete(sink);
-  ASSERT_EQ(g_allocations.load(), 1);
-
-  g_allocations = 0;
-  g_counting = true;
-#ifdef EIGEN_RUNTIME_NO_MALLOC  // rtcheck preset: Eigen's own heap use (std::malloc) asserts too
-  Eigen::internal::set_is_malloc_allowed(false);
-#endif
-  // 10 000 step() calls, cycling through the controllers; every 300 calls each one is reset and
-  // switched to the next passive set.
-  for (int k = 0; k < 10000; ++k) {
-    const fw::ControlInput& in = inputs[static_cast<std::size_t>(k) % inputs.size()];
-    fw::Controller* c = cs[k % 3];
-    if (k % 300 < 3) {
-      c->reset(in.q_rad, in.qd_rad_s, out.tau_Nm);
-      c->setPassive(modes[(k / 300) % 5], in.q_rad, in.qd_rad_s);
-    }
-    c->step(in, out);
-    checksum += out.tau_Nm.sum();
+  {
+    test::CountAllocations sanity;
+    auto p = std::make_unique<double[]>(16);
+    p[3] = 1.0;
+    ASSERT_GE(sanity.allocations(), 1);
   }
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-  Eigen::internal::set_is_malloc_allowed(true);
+
+  long allocations = 0;
+  {
+    test::CountAllocations count;
+#ifdef EIGEN_RUNTIME_NO_MALLOC  // rtcheck preset: Eigen's own heap use (std::malloc) asserts too
+    Eigen::internal::set_is_malloc_allowed(false);
 #endif
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0) << "heap allocations during 10 000 steps per controller";
+    // 10 000 step() calls, cycling through the controllers; every 300 calls each one is reset and
+    // switched to the next passive set.
+    for (int k = 0; k < 10000; ++k) {
+      const fw::ControlInput& in = inputs[static_cast<std::size_t>(k) % inputs.size()];
+      fw::Controller* c = cs[k % 3];
+      if (k % 300 < 3) {
+        c->reset(in.q_rad, in.qd_rad_s, out.tau_Nm);
+        c->setPassive(modes[(k / 300) % 5], in.q_rad, in.qd_rad_s);
+      }
+      c->step(in, out);
+      checksum += out.tau_Nm.sum();
+    }
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(true);
+#endif
+    allocations = count.allocations();
+  }
+  EXPECT_EQ(allocations, 0) << "heap allocations during 10 000 step() calls";
   EXPECT_TRUE(std::isfinite(checksum));
 }
 

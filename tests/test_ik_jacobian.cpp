@@ -5,12 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
-#include <new>
+#include <memory>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -19,26 +19,10 @@
 
 #include <Eigen/Geometry>
 
+#include "alloc_counter.hpp"
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/kinematics.hpp"
 #include "test_support.hpp"
-
-// Counts global operator new while g_counting is set (RealTimeCallsDoNotAllocate).
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-void* countedAlloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-void* operator new(std::size_t n) { return countedAlloc(n); }
-void* operator new[](std::size_t n) { return countedAlloc(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace tdvdc {
 namespace {
@@ -402,16 +386,28 @@ TEST(FlangeKinematics, RealTimeCallsDoNotAllocate) {
   fw::Jacobian6 J;
   fw::Vec6 bias;
   fw::JointVec q_out;
-  g_allocations = 0;
-  g_counting = true;
-  const int n = arm.ik.solveAll(T, sol, valid);
-  const bool ok = arm.ik.solveNearest(T, q, q_out);
-  fw::flangeJacobian(arm.chain, q, J);
-  fw::flangeJacobianAndBias(arm.chain, q, qd, J, bias);
-  const fw::Vec3 a = fw::flangeAccelerationBias(arm.chain, q, qd);
-  bias = fw::flangeSpatialAccelerationBias(arm.chain, q, qd);
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  // The counter works.
+  {
+    test::CountAllocations sanity;
+    auto p = std::make_unique<double[]>(16);
+    p[3] = 1.0;
+    ASSERT_GE(sanity.allocations(), 1);
+  }
+  int n = 0;
+  bool ok = false;
+  fw::Vec3 a;
+  long allocations = 0;
+  {
+    test::CountAllocations count;
+    n = arm.ik.solveAll(T, sol, valid);
+    ok = arm.ik.solveNearest(T, q, q_out);
+    fw::flangeJacobian(arm.chain, q, J);
+    fw::flangeJacobianAndBias(arm.chain, q, qd, J, bias);
+    a = fw::flangeAccelerationBias(arm.chain, q, qd);
+    bias = fw::flangeSpatialAccelerationBias(arm.chain, q, qd);
+    allocations = count.allocations();
+  }
+  EXPECT_EQ(allocations, 0);
   EXPECT_GE(n, 1);
   EXPECT_TRUE(ok);
   EXPECT_TRUE(a.allFinite() && J.allFinite() && bias.allFinite());

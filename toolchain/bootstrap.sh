@@ -10,6 +10,7 @@ packages=(
   libyaml-cpp-dev                   # model / scenario files (docs/model_format.md says why)
   libgtest-dev libgmock-dev         # tests
   libbenchmark-dev                  # tdvdc-bench
+  gnuplot-nox                       # the main job's figures (pngcairo)
 )
 
 missing=()

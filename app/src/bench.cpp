@@ -3,6 +3,7 @@
 //   plant: simulated-drive cycles (plant included) per wall second, as a real-time factor,
 //          median of --runs runs of --sim-seconds simulated seconds each.
 //   inverse dynamics: our RNEA vs MuJoCo's mj_inverse on the same UR10.
+//   control step: one TD-VDC step with the Cartesian task and IK, fully and underactuated.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +13,9 @@
 
 #include "cli.hpp"
 #include "config/model_file.hpp"
+#include "config/scenario_file.hpp"
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
@@ -64,17 +68,98 @@ double plantRealTimeFactor(const fw::RobotModel& plant_model, const sim::SimOpti
   return sim_seconds / wall;
 }
 
+struct Stats {
+  double median = 0, p99 = 0, p999 = 0, max = 0;
+};
+
+Stats stats(std::vector<double> v) {
+  Stats s;
+  s.median = percentile(v, 0.5);
+  s.p99 = percentile(v, 0.99);
+  s.p999 = percentile(v, 0.999);
+  s.max = *std::max_element(v.begin(), v.end());
+  return s;
+}
+
+std::string json(const Stats& s) {
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "{\"median\": %.4f, \"p99\": %.4f, \"p999\": %.4f, \"max\": %.4f}", s.median, s.p99,
+                s.p999, s.max);
+  return buf;
+}
+
+// One TD-VDC control step (Cartesian task with IK + controller) timed on its own, inside a
+// closed loop on the simulated drives of the paper scenario so that the states are real ones;
+// from the fault on, the step is the underactuated one.
+struct StepTiming {
+  std::vector<double> full_us, under_us;
+};
+
+StepTiming timeControlSteps(const config::Scenario& s, int cycles) {
+  sim::SimulatedDrives drives(s.plant_model, s.sim);
+  const fw::CubicPath path(s.waypoints);
+  fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+  fw::TdVdcController ctl(s.nominal_model, *s.controllers.td_vdc);
+  hal::BusFeedback fb;
+  const fw::JointVec q0 = task.startJoints();
+  drives.reset(q0, fw::JointVec::Zero(), fb);
+  ctl.reset(q0, fw::JointVec::Zero(), fw::JointVec::Zero());
+  StepTiming out;
+  out.full_us.reserve(static_cast<std::size_t>(cycles));
+  out.under_us.reserve(static_cast<std::size_t>(cycles));
+  const long fault = static_cast<long>(std::llround(2.0 / s.period_s));
+  fw::JointMask passive = fw::kNoJoints;
+  fw::JointReference ref;
+  fw::ControlOutput o;
+  hal::BusCommands cmd;
+  const long total = fault + cycles;
+  for (long k = 0; k < total; ++k) {
+    fw::ControlInput in;
+    for (int j = 0; j < 6; ++j) {
+      in.q_rad[j] = fb.drive[static_cast<std::size_t>(j)].position_rad;
+      in.qd_rad_s[j] = fb.drive[static_cast<std::size_t>(j)].velocity_rad_s;
+    }
+    in.dt_s = s.period_s;
+    const auto t0 = Clock::now();
+    if (k == fault) {
+      passive = 1u << 4;
+      ctl.setPassive(passive, in.q_rad, in.qd_rad_s);
+    }
+    task.update(static_cast<double>(k) * s.period_s, passive, in.q_rad, in.qd_rad_s, ref);
+    in.ref = ref;
+    ctl.step(in, o);
+    const double us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+    if (k >= fault - cycles && k < fault) out.full_us.push_back(us);
+    if (k >= fault) out.under_us.push_back(us);
+    for (std::size_t j = 0; j < 6; ++j) cmd.drive[j] = {o.tau_Nm[static_cast<int>(j)], passive == 0 || j != 4, false};
+    drives.cycle(cmd, fb);
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
     const app::Options opt(std::vector<std::string>(argv + 1, argv + argc),
-                           {"--runs", "--sim-seconds", "--plant-model"}, {"--json"});
+                           {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles"}, {"--json"});
     const int runs = static_cast<int>(opt.getDouble("--runs", 5, 1, 1000));
     const double sim_seconds = opt.getDouble("--sim-seconds", 2.0, 0.01, 3600);
     const std::string data = TDVDC_DATA_DIR;
     const fw::RobotModel plant_model =
         config::loadRobotModel(opt.get("--plant-model", data + "/models/ur10_cb3.yaml"));
+    const config::Scenario scenario = config::loadScenario(opt.get("--scenario", data + "/scenarios/paper_ur10_j5.yaml"));
+    const int cycles = static_cast<int>(opt.getDouble("--cycles", 20000, 1000, 1e7));
+    const StepTiming steps = timeControlSteps(scenario, cycles);
+    const Stats under = stats(steps.under_us), full = stats(steps.full_us);
+    if (!opt.has("--json")) {
+      std::printf("TD-VDC control step incl. Cartesian task + IK [us], %d cycles each, scenario %s:\n", cycles,
+                  scenario.name.c_str());
+      std::printf("  underactuated (joint 5 passive): median %.2f p99 %.2f p99.9 %.2f max %.2f\n", under.median, under.p99,
+                  under.p999, under.max);
+      std::printf("  fully actuated:                  median %.2f p99 %.2f p99.9 %.2f max %.2f\n", full.median, full.p99,
+                  full.p999, full.max);
+    }
 
     struct Case { const char* name; sim::SimOptions options; };
     std::vector<Case> cases = {{"ideal", sim::SimOptions::ideal()}, {"realistic", sim::SimOptions::realistic()}};
@@ -128,9 +213,10 @@ int main(int argc, char** argv) {
       plant.inverseDynamics(a, b, c, t);
     });
     if (opt.has("--json")) {
-      std::printf("{\"plant_realtime_factor\": {\"ideal\": %.3f, \"realistic\": %.3f}, "
+      std::printf("{\"control_step_us\": %s, \"control_step_fully_actuated_us\": %s, "
+                  "\"plant_realtime_factor\": {\"ideal\": %.3f, \"realistic\": %.3f}, "
                   "\"peers_inverse_dynamics_us\": {\"ours\": %.4f, \"mujoco\": %.4f}}\n",
-                  rtf_median[0], rtf_median[1], median(ours), median(mj));
+                  json(under).c_str(), json(full).c_str(), rtf_median[0], rtf_median[1], median(ours), median(mj));
     } else {
       std::printf("inverse dynamics [us per call]: ours median %.3f p99 %.3f max %.3f; MuJoCo mj_inverse"
                   " median %.3f p99 %.3f max %.3f; ratio ours/MuJoCo %.2f\n",

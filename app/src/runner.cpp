@@ -142,7 +142,14 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
       cmd.drive[static_cast<std::size_t>(j)] = {out.tau_Nm[j], !fw::inMask(passive, j), false};
     }
     drives.cycle(cmd, fb);
-    if (!drives.plant().finite() || !out.tau_required_Nm.allFinite()) {
+    // Diverged: the state blew up, or a joint runs away at more than 5x its speed limit (a real
+    // arm would have tripped its protective stop long before), or the flange is 1 m off.
+    bool runaway = e_cart.norm() > 1.0;
+    const fw::JointVec qd_true = drives.plant().velocity();
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      runaway = runaway || std::abs(qd_true[j]) > 5.0 * s.plant_model.limits[static_cast<std::size_t>(j)].velocity_max_rad_s;
+    }
+    if (!drives.plant().finite() || !out.tau_required_Nm.allFinite() || runaway) {
       m.finite = false;
       m.diverged_at_s = t;
       ++k;

@@ -20,7 +20,8 @@ struct RunMetrics {
   double post_fault_cart_rmse_m = 0.0;
   double post_fault_cart_max_m = 0.0;
   double max_passive_required_torque_Nm = 0.0;  // Theorem-1 residual (TD-VDC), 0 for the others
-  bool finite = true;
+  bool finite = true;                  // false: diverged (non-finite state or torque, a joint faster
+                                       // than 5x its speed limit, or the flange 1 m off the path)
   double diverged_at_s = -1.0;         // < 0: never
   bool within_torque_limits = true;    // no command was ever clamped
   double wall_s = 0.0;

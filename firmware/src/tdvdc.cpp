@@ -195,6 +195,57 @@ void TdVdcController::requiredTorques(const JointVec& q, const JointVec& qd, con
   }
 }
 
+void TdVdcController::inertiaColumn(const JointVec& q, int p, JointVec& col) const noexcept {
+  // Unit acceleration of joint p alone, at rest: dA_i = 0 (i < p), z (i = p), X_i^T dA_{i-1}
+  // (i > p); col = BWD(Mbar_i dA_i) + Imbar_p e_p.
+  const Vec3 z = Vec3::UnitZ();
+  std::array<Mat3, kNumJoints> R;
+  std::array<Vec6, kNumJoints> F;
+  for (int i = 1; i < kNumJoints; ++i) {  // R[0] is never needed: nothing transports into the base
+    const auto k = static_cast<std::size_t>(i);
+    const double c = std::cos(q[i]), s = std::sin(q[i]);
+    Mat3 rz;
+    rz << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+    R[k] = scaled_.link[k].R_parent * rz;
+  }
+  Vec3 a = Vec3::Zero(), al = Vec3::Zero();
+  for (int i = p; i < kNumJoints; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const ChainLink& l = scaled_.link[k];
+    if (i == p) {
+      a.setZero();
+      al = z;
+    } else {
+      const Mat3 Rt = R[k].transpose();
+      a = Rt * (a + al.cross(l.p_parent_m));
+      al = Rt * al;
+    }
+    Vec6 A;
+    A << a, al;
+    F[k].noalias() = l.spatial_inertia_B * A;
+  }
+  col.setZero();
+  for (int i = kNumJoints - 1; i >= 0; --i) {
+    const auto k = static_cast<std::size_t>(i);
+    if (i < p) {
+      // Above the passive joint the composite wrench is only carried towards the base.
+      const Mat3& Rc = R[k + 1];
+      const Vec3& pc = scaled_.link[k + 1].p_parent_m;
+      const Vec3 f = Rc * F[k + 1].head<3>();
+      F[k].head<3>() = f;
+      F[k].tail<3>() = Rc * F[k + 1].tail<3>() + pc.cross(f);
+    } else if (i + 1 < kNumJoints) {
+      const Mat3& Rc = R[k + 1];
+      const Vec3& pc = scaled_.link[k + 1].p_parent_m;
+      const Vec3 f = Rc * F[k + 1].head<3>();
+      F[k].head<3>() += f;
+      F[k].tail<3>() += Rc * F[k + 1].tail<3>() + pc.cross(f);
+    }
+    col[i] = F[k][5];
+  }
+  col[p] += scaled_.link[static_cast<std::size_t>(p)].rotor_inertia_kgm2;
+}
+
 void TdVdcController::modelBasedTorques(const JointVec& q, const JointVec& qd, const JointVec& qdr,
                                         const JointVec& qddr, JointVec& tau_Nm) const noexcept {
   linkPass(q, qd, qdr, qddr, nullptr, tau_Nm, nullptr, true);
@@ -250,18 +301,20 @@ void TdVdcController::step(const ControlInput& in, ControlOutput& out) noexcept 
   double residual = 0.0;
   if (passive_ != kNoJoints) {
     // Theorem 1: choose qddr_P so that the required torque at every passive joint is zero.
-    JointMat Mbar;
-    massMatrix(scaled_, q, Mbar);  // d tau / d qddr, joint side included
+    // d tau / d qddr_p is column p of Mbar(q) + Imbar (the composite inertia of links p..6
+    // about the axes): only the passive columns are needed.
     int idx[kNumJoints];
     int n = 0;
     for (int j = 0; j < kNumJoints; ++j) {
       if (inMask(passive_, j)) idx[n++] = j;
     }
+    JointVec cols[kNumJoints];
+    for (int a = 0; a < n; ++a) inertiaColumn(q, idx[a], cols[a]);
     Bounded Mpp(n, n);
     BoundedVec rhs(n);
     for (int a = 0; a < n; ++a) {
       rhs[a] = -tau[idx[a]];
-      for (int b = 0; b < n; ++b) Mpp(a, b) = Mbar(idx[a], idx[b]);
+      for (int b = 0; b < n; ++b) Mpp(a, b) = cols[b][idx[a]];
     }
     const BoundedVec qddr_P = Mpp.llt().solve(rhs);
     for (int a = 0; a < n; ++a) qddr[idx[a]] = qddr_P[a];

@@ -17,7 +17,8 @@
 //
 // Passive joints P (Theorem 1, §8): their required torque must be zero, since a dead actuator
 // delivers nothing. Every required torque is affine in qddr_P, tau = tau|0 + Mbar(q) E_P qddr_P, so
-// qddr_P = -Mbar_PP^-1 tau_P|0 is solved in closed form (Mbar(q) by CRBA on the gamma-scaled model);
+// qddr_P = -Mbar_PP^-1 tau_P|0 is solved in closed form (Mbar's passive columns by a recursion on
+// the gamma-scaled model);
 // the torques are then recomputed with that qddr_P, and the passive rows' residual is reported.
 // qdr_P is integrated from the passive joints' measured velocity at the switch. The result is a
 // model-free collocated partial feedback linearisation (the Schur complement of §8).
@@ -81,6 +82,8 @@ class TdVdcController final : public Controller {
                 const JointVec* qdd_meas, JointVec& tau_req, JointVec* tau_meas,
                 bool model_terms = false) const noexcept;
   [[nodiscard]] double coulomb(double qdr) const noexcept;
+  // Column p of Mbar(q) + Imbar, by one recursion over links p..6 (cheaper than a full CRBA).
+  void inertiaColumn(const JointVec& q, int p, JointVec& col) const noexcept;
 
   TdVdcParams params_;
   Chain scaled_;  // the nominal chain with gamma applied to every inertia (Mbar_i, Imbar)

@@ -1,0 +1,195 @@
+// The paper's case study and its variants, run in simulated time exactly as the main job runs
+// them (app/src/runner.cpp), with the numbers the controller issue asks for asserted. Each test
+// prints its table row so a failure shows what was measured.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <thread>
+
+#include "config/config_error.hpp"
+#include "config/scenario_file.hpp"
+#include "runner.hpp"
+#include "test_support.hpp"
+
+namespace tdvdc {
+namespace {
+
+using testing::HasSubstr;
+
+std::map<std::string, app::RunMetrics> runScenario(const std::string& file, std::vector<std::string> names = {}) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/" + file);
+  if (names.empty()) names = s.controllers.names();
+  std::vector<app::RunResult> results(names.size());
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    threads.emplace_back([&, i] { results[i] = app::runController(s, names[i], 1000); });
+  }
+  for (auto& t : threads) t.join();
+  std::map<std::string, app::RunMetrics> out;
+  for (const auto& r : results) {
+    const auto& m = r.metrics;
+    std::printf("%s %-8s RMSe %.4f %.4f %.4f mm, t_c %.3f s, max|e_a| %.3e rad, post-fault RMSe %.5f mm, max %.5f mm, "
+                "passive exc. %.3e rad, finite %d, in limits %d, Theorem-1 %.1e N m\n",
+                file.c_str(), r.controller.c_str(), 1e3 * m.rmse_m[0], 1e3 * m.rmse_m[1], 1e3 * m.rmse_m[2], m.t_c_s,
+                m.max_active_err_after_tc_rad, 1e3 * m.post_fault_cart_rmse_m, 1e3 * m.post_fault_cart_max_m,
+                m.max_passive_excursion_rad, m.finite, m.within_torque_limits, m.max_passive_required_torque_Nm);
+    out[r.controller] = m;
+  }
+  return out;
+}
+
+TEST(Scenario, PaperCaseStudy) {
+  auto r = runScenario("paper_ur10_j5.yaml", {"td_vdc", "smc_pflc"});
+  const auto& td = r["td_vdc"];
+  const auto& smc = r["smc_pflc"];
+  EXPECT_TRUE(td.finite);
+  EXPECT_TRUE(td.within_torque_limits);
+  EXPECT_TRUE(td.converged);
+  EXPECT_LE(td.max_active_err_after_tc_rad, 1e-3);  // the paper's alpha 1e-3
+  EXPECT_LE(td.post_fault_cart_rmse_m, 1e-5);       // 0.01 mm
+  EXPECT_LE(td.post_fault_cart_rmse_m, 0.5 * smc.post_fault_cart_rmse_m);
+  EXPECT_LE(td.max_passive_required_torque_Nm, 1e-9);  // Theorem 1, every underactuated cycle
+  EXPECT_TRUE(smc.finite);
+}
+
+TEST(Scenario, PaperCaseStudyExactModelRunsAllControllers) {
+  // Whoever wins with an exact model is reported (docs/results.md); here: all stay finite.
+  auto r = runScenario("paper_ur10_j5_ideal.yaml");
+  for (const auto& [name, m] : r) EXPECT_TRUE(m.finite) << name;
+  EXPECT_LE(r["td_vdc"].max_passive_required_torque_Nm, 1e-9);
+}
+
+TEST(Scenario, RealisticSensing) {
+  auto r = runScenario("paper_ur10_j5_realistic.yaml", {"td_vdc", "smc_pflc"});
+  const auto& td = r["td_vdc"];
+  EXPECT_TRUE(td.finite);
+  EXPECT_LE(td.max_active_err_after_tc_rad, 2e-3);
+  EXPECT_LE(td.post_fault_cart_rmse_m, 0.5 * r["smc_pflc"].post_fault_cart_rmse_m);
+  EXPECT_LE(td.max_passive_required_torque_Nm, 1e-9);
+}
+
+TEST(Scenario, RealisticAtOneKilohertz) {
+  auto r = runScenario("paper_ur10_j5_1khz.yaml", {"td_vdc"});
+  EXPECT_TRUE(r["td_vdc"].finite);
+  EXPECT_LE(r["td_vdc"].max_active_err_after_tc_rad, 4e-3);
+}
+
+TEST(Scenario, FrictionlessPassiveJointReallySwings) {
+  auto r = runScenario("paper_ur10_j5_free.yaml", {"td_vdc"});
+  const auto& td = r["td_vdc"];
+  EXPECT_TRUE(td.finite);
+  EXPECT_LE(td.post_fault_cart_rmse_m, 1e-4);        // 0.1 mm
+  EXPECT_GT(td.max_passive_excursion_rad, 0.05);     // it moves (0.5 N m friction: ~1e-4 rad)
+}
+
+// ---- a diverging controller is reported, not a crash ----------------------------------------
+
+std::string scenarioText() {
+  std::ifstream f(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+config::Scenario parse(const std::string& text) {
+  return config::parseScenario(text, "edited_paper_ur10_j5.yaml", test::kDataDir + "/scenarios");
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+TEST(Scenario, DivergingControllerIsReportedWithItsTime) {
+  // PD+g without any gain: only the nominal gravity model holds the arm, which is wrong (the
+  // plant is the CB3 arm), so the arm falls away from its path until the run is called off.
+  config::Scenario s = parse(scenarioText());
+  s.duration_s = 3.0;
+  s.controllers.pd_g->kp_Nm_per_rad.setZero();
+  s.controllers.pd_g->kd_Nms_per_rad.setZero();
+  const app::RunResult r = app::runController(s, "pd_g", 10);
+  std::printf("diverged at %.4f s\n", r.metrics.diverged_at_s);
+  EXPECT_FALSE(r.metrics.finite);
+  EXPECT_GT(r.metrics.diverged_at_s, 0.0);
+  EXPECT_LT(r.metrics.diverged_at_s, 3.0);
+  EXPECT_LT(r.series.t_s.back(), 3.0) << "the run stops where it diverged";
+  const app::RunResult ok = app::runController(s, "td_vdc", 10);  // the others still run
+  EXPECT_TRUE(ok.metrics.finite);
+}
+
+// ---- bad input refused before the run ------------------------------------------------------
+
+std::string refusal(const std::string& text) {
+  try {
+    parse(text);
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+TEST(ScenarioFile, ShippedScenariosLoad) {
+  for (const char* f : {"paper_ur10_j5", "paper_ur10_j5_ideal", "paper_ur10_j5_realistic", "paper_ur10_j5_1khz",
+                        "paper_ur10_j5_free"}) {
+    EXPECT_NO_THROW(config::loadScenario(test::kDataDir + "/scenarios/" + f + ".yaml")) << f;
+  }
+}
+
+TEST(ScenarioFile, MissingKeyIsRefused) {
+  const std::string msg = refusal(replaced(scenarioText(), "duration_s: 8.0\n", ""));
+  EXPECT_THAT(msg, HasSubstr("edited_paper_ur10_j5.yaml"));
+  EXPECT_THAT(msg, HasSubstr("duration_s"));
+}
+
+TEST(ScenarioFile, NanAndInfAreRefused) {
+  EXPECT_THAT(refusal(replaced(scenarioText(), "lambda_per_s: 20.0", "lambda_per_s: .nan")),
+              HasSubstr("lambda_per_s: got '.nan'"));
+  EXPECT_THAT(refusal(replaced(scenarioText(), "kv_per_s: 40.0", "kv_per_s: .inf")), HasSubstr("kv_per_s: got '.inf'"));
+}
+
+TEST(ScenarioFile, GammaOutsideOpenIntervalIsRefused) {
+  for (const char* g : {"2.0", "0.0", "-1"}) {
+    const std::string msg = refusal(replaced(scenarioText(), "gamma: 1.5", std::string("gamma: ") + g));
+    EXPECT_THAT(msg, HasSubstr("controllers.td_vdc.gamma"));
+    EXPECT_THAT(msg, HasSubstr(g));
+    EXPECT_THAT(msg, HasSubstr("(0, 2)"));
+  }
+}
+
+TEST(ScenarioFile, NegativeGainsAreRefused) {
+  EXPECT_THAT(refusal(replaced(scenarioText(), "eta_rad_s2: 800.0", "eta_rad_s2: -5")),
+              HasSubstr("controllers.smc_pflc.eta_rad_s2: got '-5'"));
+  EXPECT_THAT(refusal(replaced(scenarioText(), "kd_Nms_per_rad: [1600,", "kd_Nms_per_rad: [-1,")),
+              HasSubstr("controllers.pd_g.kd_Nms_per_rad[0]"));
+}
+
+TEST(ScenarioFile, WaypointTimesMustIncrease) {
+  const std::string msg = refusal(replaced(scenarioText(), "t_s: 3.0}", "t_s: 1.0}"));
+  EXPECT_THAT(msg, HasSubstr("trajectory.waypoints[2].t_s"));
+  EXPECT_THAT(msg, HasSubstr("strictly increasing"));
+}
+
+TEST(ScenarioFile, WaypointOutOfReachIsRefused) {
+  const std::string msg = refusal(replaced(scenarioText(), "[-0.500, -0.600, 0.292]", "[-2.500, -0.600, 0.292]"));
+  EXPECT_THAT(msg, HasSubstr("trajectory"));
+  EXPECT_THAT(msg, HasSubstr("leaves the workspace"));
+  EXPECT_THAT(msg, HasSubstr("waypoint 3"));
+}
+
+TEST(ScenarioFile, FaultOnAJointThatDoesNotExistIsRefused) {
+  const std::string msg = refusal(replaced(scenarioText(), "{joint: 5,", "{joint: 7,"));
+  EXPECT_THAT(msg, HasSubstr("faults[0].joint: got '7'"));
+  EXPECT_THAT(msg, HasSubstr("[1, 6]"));
+}
+
+TEST(ScenarioFile, UnknownControllerKeyIsRefused) {
+  const std::string msg = refusal(replaced(scenarioText(), "kv_per_s: 40.0", "kv_per_s: 40.0, kp: 3"));
+  EXPECT_THAT(msg, HasSubstr("unknown key 'kp'"));
+}
+
+}  // namespace
+}  // namespace tdvdc
