@@ -10,6 +10,7 @@
 #include "tdvdc/firmware/baselines.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
+#include "tdvdc/sim_hal/sim_drives.hpp"
 #include "test_support.hpp"
 
 namespace tdvdc {
@@ -86,6 +87,31 @@ TEST(NoAllocation, CartesianTaskInBothModes) {
     ASSERT_TRUE(task.update(1e-4 * k, passive, q, qd, ref));
     q = ref.q_rad;
   }
+  EXPECT_EQ(count.allocations(), 0);
+}
+
+TEST(NoAllocation, SimulatedDrivesCycleWithAllRealismAndFaults) {
+  // The in-process simulated drives will run on the real-time thread of `tdvdc run` (the
+  // executive), so their cycle must not allocate either (MuJoCo works in its preallocated arena).
+  sim::SimOptions o = sim::SimOptions::realistic();
+  o.disturbance = sim::Disturbance::kPaperEq33;
+  for (sim::FaultKind kind : {sim::FaultKind::kActuatorDeadReported, sim::FaultKind::kDriveSilent,
+                              sim::FaultKind::kEncoderFrozen, sim::FaultKind::kTorqueCapped}) {
+    sim::FaultSpec f;
+    f.kind = kind;
+    f.joint = 3 + static_cast<int>(o.faults.size());
+    f.at_cycle = 1000 * static_cast<std::int64_t>(o.faults.size() + 1);
+    f.frictionless = kind == sim::FaultKind::kActuatorDeadReported;
+    o.faults.push_back(f);
+  }
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  hal::BusFeedback fb;
+  drives.reset(test::loadedPose(), fw::JointVec::Zero(), fb);
+  hal::BusCommands cmd;
+  for (auto& d : cmd.drive) d = {1.0, true, false};
+  drives.cycle(cmd, fb);
+  test::CountAllocations count;
+  for (int k = 0; k < 10000; ++k) drives.cycle(cmd, fb);
   EXPECT_EQ(count.allocations(), 0);
 }
 

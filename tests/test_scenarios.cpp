@@ -148,7 +148,7 @@ TEST(ScenarioFile, MissingKeyIsRefused) {
 TEST(ScenarioFile, NanAndInfAreRefused) {
   EXPECT_THAT(refusal(replaced(scenarioText(), "lambda_per_s: 20.0", "lambda_per_s: .nan")),
               HasSubstr("lambda_per_s: got '.nan'"));
-  EXPECT_THAT(refusal(replaced(scenarioText(), "kv_per_s: 40.0", "kv_per_s: .inf")), HasSubstr("kv_per_s: got '.inf'"));
+  EXPECT_THAT(refusal(replaced(scenarioText(), "kv_per_s: 40,", "kv_per_s: .inf,")), HasSubstr("kv_per_s: got '.inf'"));
 }
 
 TEST(ScenarioFile, GammaOutsideOpenIntervalIsRefused) {
@@ -161,9 +161,9 @@ TEST(ScenarioFile, GammaOutsideOpenIntervalIsRefused) {
 }
 
 TEST(ScenarioFile, NegativeGainsAreRefused) {
-  EXPECT_THAT(refusal(replaced(scenarioText(), "eta_rad_s2: 800.0", "eta_rad_s2: -5")),
+  EXPECT_THAT(refusal(replaced(scenarioText(), "eta_rad_s2: 800,", "eta_rad_s2: -5,")),
               HasSubstr("controllers.smc_pflc.eta_rad_s2: got '-5'"));
-  EXPECT_THAT(refusal(replaced(scenarioText(), "kd_Nms_per_rad: [1600,", "kd_Nms_per_rad: [-1,")),
+  EXPECT_THAT(refusal(replaced(scenarioText(), "kd_Nms_per_rad: [400,", "kd_Nms_per_rad: [-1,")),
               HasSubstr("controllers.pd_g.kd_Nms_per_rad[0]"));
 }
 
@@ -187,7 +187,7 @@ TEST(ScenarioFile, FaultOnAJointThatDoesNotExistIsRefused) {
 }
 
 TEST(ScenarioFile, UnknownControllerKeyIsRefused) {
-  const std::string msg = refusal(replaced(scenarioText(), "kv_per_s: 40.0", "kv_per_s: 40.0, kp: 3"));
+  const std::string msg = refusal(replaced(scenarioText(), "kv_per_s: 40,", "kv_per_s: 40, kp: 3,"));
   EXPECT_THAT(msg, HasSubstr("unknown key 'kp'"));
 }
 

@@ -7,6 +7,7 @@
 
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/chain.hpp"
+#include "tdvdc/firmware/filters.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 
 namespace tdvdc::app {
@@ -71,8 +72,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   const std::size_t rows = static_cast<std::size_t>(steps / record_every + 1);
   RunSeries& ser = result.series;
   ser.t_s.reserve(rows);
-  const double alpha_v =
-      s.velocity_filter_hz > 0.0 ? 1.0 - std::exp(-2.0 * 3.141592653589793 * s.velocity_filter_hz * T) : 1.0;
+  const double alpha_v = fw::lowPassGain(s.velocity_filter_hz, T);
   fw::JointVec qd = fw::JointVec::Zero();  // (filtered) measured velocity
   long k = 0;
   for (; k < steps; ++k) {

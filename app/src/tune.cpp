@@ -47,8 +47,8 @@ std::vector<Candidate> grid(const config::Scenario& base, const std::string& nam
   };
   if (name == "td_vdc") {
     for (double g : {0.5, 1.0, 1.5, 1.9}) {
-      for (double kv : {20.0, 40.0, 80.0}) {
-        for (double kj : {0.0, 0.2, 0.5, 1.0}) {
+      for (double kv : {10.0, 20.0, 40.0, 80.0}) {
+        for (double kj : {0.0, 0.2, 0.5, 1.0, 2.0}) {
           add("{gamma: " + fmt(g) + ", kv_per_s: " + fmt(kv) + ", kj_Nms_per_rad: " + fmt(kj) + "}",
               [=](config::ControllerSet& c) {
                 c.td_vdc->gamma = g;
@@ -61,7 +61,7 @@ std::vector<Candidate> grid(const config::Scenario& base, const std::string& nam
   } else if (name == "smc_pflc") {
     for (double k : {80.0, 160.0, 320.0, 640.0}) {
       for (double eta : {50.0, 100.0, 200.0, 400.0, 800.0, 1600.0}) {
-        for (double phi : {0.002, 0.005, 0.01, 0.05}) {
+        for (double phi : {0.002, 0.005, 0.01, 0.05, 0.2}) {
           add("{k_per_s: " + fmt(k) + ", eta_rad_s2: " + fmt(eta) + ", phi_rad_s: " + fmt(phi) + "}",
               [=](config::ControllerSet& c) {
                 c.smc_pflc->k_per_s = k;
@@ -81,9 +81,12 @@ std::vector<Candidate> grid(const config::Scenario& base, const std::string& nam
       }
     }
   } else if (name == "pd_g") {
-    const fw::JointVec kp0 = base.controllers.pd_g->kp_Nm_per_rad, kd0 = base.controllers.pd_g->kd_Nms_per_rad;
-    for (double sp : {0.5, 1.0, 2.0, 4.0, 8.0}) {
-      for (double sd : {0.5, 1.0, 2.0, 4.0, 8.0}) {
+    // Scales of the fixed reference gains (PdGravityParams' defaults), not of the scenario's
+    // current ones, so that rerunning the sweep gives the same grid.
+    const fw::PdGravityParams ref;
+    const fw::JointVec kp0 = ref.kp_Nm_per_rad, kd0 = ref.kd_Nms_per_rad;
+    for (double sp : {0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0}) {
+      for (double sd : {0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0}) {
         add("{kp scale: " + fmt(sp) + ", kd scale: " + fmt(sd) + "}", [=](config::ControllerSet& c) {
           c.pd_g->kp_Nm_per_rad = kp0 * sp;
           c.pd_g->kd_Nms_per_rad = kd0 * sd;

@@ -38,11 +38,11 @@ faults:
 lambda_per_s: 20.0        # shared by all controllers: VDC required velocity, SMC surface slope
 velocity_filter_hz: 100.0 # measured-velocity low-pass for every controller (0 = off)
 controllers:
-  # Gains: the best of the sweep `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5.yaml
-  # --controller NAME --out out/tune` for each controller (procedure and ranking: docs/tuning.md).
-  td_vdc: {gamma: 1.5, kv_per_s: 40.0, kj_Nms_per_rad: 0.5, coulomb_compensation: true,
+  # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5_1khz.yaml --controller NAME
+  # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).
+  td_vdc: {gamma: 1.9, kv_per_s: 20, kj_Nms_per_rad: 1, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, velocity_filter_hz: 0.0, tde_filter_hz: 50.0}
-  smc_pflc: {k_per_s: 640.0, eta_rad_s2: 800.0, phi_rad_s: 0.05, friction_compensation: true,
+  smc_pflc: {k_per_s: 160, eta_rad_s2: 800, phi_rad_s: 0.2, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
-  ctc: {kp_per_s2: 400.0, kd_per_s: 320.0, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
-  pd_g: {kp_Nm_per_rad: [32000, 32000, 16000, 3200, 3200, 400], kd_Nms_per_rad: [1600, 1600, 800, 80, 80, 8]}
+  ctc: {kp_per_s2: 400, kd_per_s: 320, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
+  pd_g: {kp_Nm_per_rad: [8000, 8000, 4000, 800, 800, 100], kd_Nms_per_rad: [200, 200, 100, 10, 10, 1]}

@@ -1,4 +1,5 @@
 #include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/filters.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -10,10 +11,6 @@
 namespace tdvdc::fw {
 
 namespace {
-
-double lowPassGain(double cutoff_hz, double period_s) {
-  return cutoff_hz <= 0.0 ? 1.0 : 1.0 - std::exp(-2.0 * std::numbers::pi * cutoff_hz * period_s);
-}
 
 void require(bool ok, const char* key, double v, const char* allowed) {
   if (!ok || !std::isfinite(v)) {

@@ -4,19 +4,6 @@
 
 namespace tdvdc::fw {
 
-namespace {
-
-// Orientation of {B_i} in {B_{i-1}} at the current joint angle.
-inline Mat3 jointRotation(const ChainLink& l, double q_rad) noexcept {
-  const double c = std::cos(q_rad);
-  const double s = std::sin(q_rad);
-  Mat3 rz;
-  rz << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-  return l.R_parent * rz;
-}
-
-}  // namespace
-
 void inverseDynamics(const Chain& chain, const JointVec& q_rad, const JointVec& qd_rad_s,
                      const JointVec& qdd_rad_s2, JointVec& tau_Nm) noexcept {
   const Vec3 z = Vec3::UnitZ();
@@ -52,11 +39,7 @@ void inverseDynamics(const Chain& chain, const JointVec& q_rad, const JointVec& 
   // Tip to base: F_i = F*_i + X_{i+1} F_{i+1}; tau_i = z^T F_i (+ joint side).
   for (int i = kNumJoints - 1; i >= 0; --i) {
     const auto k = static_cast<std::size_t>(i);
-    if (i + 1 < kNumJoints) {
-      const Vec3 f_child = R[k + 1] * f[k + 1];
-      f[k] += f_child;
-      n[k] += R[k + 1] * n[k + 1] + chain.link[k + 1].p_parent_m.cross(f_child);
-    }
+    if (i + 1 < kNumJoints) addChildWrench(R[k + 1], chain.link[k + 1].p_parent_m, f[k + 1], n[k + 1], f[k], n[k]);
     tau_Nm[i] = n[k].z() + chain.link[k].rotor_inertia_kgm2 * qdd_rad_s2[i];
   }
 }

@@ -8,7 +8,7 @@
 
 #include <Eigen/Cholesky>
 
-#include "tdvdc/firmware/dynamics.hpp"
+#include "tdvdc/firmware/filters.hpp"
 
 namespace tdvdc::fw {
 
@@ -23,12 +23,6 @@ namespace {
 
 void require(bool ok, const char* key, double value, const char* allowed) {
   if (!ok || !std::isfinite(value)) refuse(key, value, allowed);
-}
-
-// Gain of y += a (x - y) for a first-order low-pass of cut-off f at period T (a = 1: no filter).
-double lowPassGain(double cutoff_hz, double period_s) {
-  if (cutoff_hz <= 0.0) return 1.0;
-  return 1.0 - std::exp(-2.0 * std::numbers::pi * cutoff_hz * period_s);
 }
 
 using Bounded = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kNumJoints, kNumJoints>;
@@ -121,10 +115,7 @@ void TdVdcController::linkPass(const JointVec& q, const JointVec& qd, const Join
   for (int i = 0; i < kNumJoints; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const ChainLink& l = scaled_.link[k];
-    const double c = std::cos(q[i]), s = std::sin(q[i]);
-    Mat3 rz;
-    rz << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-    R[k] = l.R_parent * rz;
+    R[k] = jointRotation(l, q[i]);
     const Mat3 Rt = R[k].transpose();
     const Vec3& p = l.p_parent_m;
     // X^T transport of a spatial motion vector: [R^T (v + w x p); R^T w].
@@ -169,16 +160,9 @@ void TdVdcController::linkPass(const JointVec& q, const JointVec& qd, const Join
   for (int i = kNumJoints - 1; i >= 0; --i) {
     const auto k = static_cast<std::size_t>(i);
     if (i + 1 < kNumJoints) {
-      const Mat3& Rc = R[k + 1];
       const Vec3& pc = scaled_.link[k + 1].p_parent_m;
-      const Vec3 f = Rc * F_req[k + 1].head<3>();
-      F_req[k].head<3>() += f;
-      F_req[k].tail<3>() += Rc * F_req[k + 1].tail<3>() + pc.cross(f);
-      if (qdd_meas != nullptr) {
-        const Vec3 fm = Rc * F_meas[k + 1].head<3>();
-        F_meas[k].head<3>() += fm;
-        F_meas[k].tail<3>() += Rc * F_meas[k + 1].tail<3>() + pc.cross(fm);
-      }
+      addChildWrench(R[k + 1], pc, F_req[k + 1], F_req[k]);
+      if (qdd_meas != nullptr) addChildWrench(R[k + 1], pc, F_meas[k + 1], F_meas[k]);
     }
     tau_req[i] = F_req[k][5];
     if (tau_meas != nullptr) (*tau_meas)[i] = F_meas[k][5];
@@ -203,10 +187,7 @@ void TdVdcController::inertiaColumn(const JointVec& q, int p, JointVec& col) con
   std::array<Vec6, kNumJoints> F;
   for (int i = 1; i < kNumJoints; ++i) {  // R[0] is never needed: nothing transports into the base
     const auto k = static_cast<std::size_t>(i);
-    const double c = std::cos(q[i]), s = std::sin(q[i]);
-    Mat3 rz;
-    rz << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-    R[k] = scaled_.link[k].R_parent * rz;
+    R[k] = jointRotation(scaled_.link[k], q[i]);
   }
   Vec3 a = Vec3::Zero(), al = Vec3::Zero();
   for (int i = p; i < kNumJoints; ++i) {
@@ -227,20 +208,9 @@ void TdVdcController::inertiaColumn(const JointVec& q, int p, JointVec& col) con
   col.setZero();
   for (int i = kNumJoints - 1; i >= 0; --i) {
     const auto k = static_cast<std::size_t>(i);
-    if (i < p) {
-      // Above the passive joint the composite wrench is only carried towards the base.
-      const Mat3& Rc = R[k + 1];
-      const Vec3& pc = scaled_.link[k + 1].p_parent_m;
-      const Vec3 f = Rc * F[k + 1].head<3>();
-      F[k].head<3>() = f;
-      F[k].tail<3>() = Rc * F[k + 1].tail<3>() + pc.cross(f);
-    } else if (i + 1 < kNumJoints) {
-      const Mat3& Rc = R[k + 1];
-      const Vec3& pc = scaled_.link[k + 1].p_parent_m;
-      const Vec3 f = Rc * F[k + 1].head<3>();
-      F[k].head<3>() += f;
-      F[k].tail<3>() += Rc * F[k + 1].tail<3>() + pc.cross(f);
-    }
+    // Below the passive joint the links contribute nothing; the wrench is only carried on.
+    if (i < p) F[k].setZero();
+    if (i + 1 < kNumJoints) addChildWrench(R[k + 1], scaled_.link[k + 1].p_parent_m, F[k + 1], F[k]);
     col[i] = F[k][5];
   }
   col[p] += scaled_.link[static_cast<std::size_t>(p)].rotor_inertia_kgm2;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 
 #include <Eigen/Geometry>
 
@@ -29,6 +30,30 @@ struct Chain {
   Vec3 p_flange_B6_m = Vec3::Zero();
   Vec3 gravity_W_m_s2 = Vec3(0.0, 0.0, -9.81);
 };
+
+// Orientation of {B_i} in {B_{i-1}} at joint angle q: R_parent Rz(q).
+inline Mat3 jointRotation(const ChainLink& l, double q_rad) noexcept {
+  const double c = std::cos(q_rad), s = std::sin(q_rad);
+  Mat3 rz;
+  rz << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+  return l.R_parent * rz;
+}
+
+// Carries the wrench [f_child; n_child] of {B_{i+1}} to the origin of {B_i} and adds it to
+// [f; n]: the tip-to-base step F_i += ^{B_i}U_{B_{i+1}} F_{i+1}, with R, p of link i+1.
+inline void addChildWrench(const Mat3& R, const Vec3& p, const Vec3& f_child, const Vec3& n_child, Vec3& f,
+                           Vec3& n) noexcept {
+  const Vec3 f_in_parent = R * f_child;
+  f += f_in_parent;
+  n += R * n_child + p.cross(f_in_parent);
+}
+
+// The same for spatial 6-vectors [f; n].
+inline void addChildWrench(const Mat3& R, const Vec3& p, const Vec6& child, Vec6& parent) noexcept {
+  const Vec3 f_in_parent = R * child.head<3>();
+  parent.head<3>() += f_in_parent;
+  parent.tail<3>() += R * child.tail<3>() + p.cross(f_in_parent);
+}
 
 // Converts the DH-frame inertial data of the model into {B_i} (control.md §1.1).
 Chain makeChain(const RobotModel& model);
