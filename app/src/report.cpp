@@ -110,7 +110,7 @@ bool writePlots(const config::Scenario& s, const std::vector<RunResult>& results
   const std::string script_path = out_dir + "/plots.gp";
   {
     std::ofstream g = openOut(script_path);
-    g << "set terminal pngcairo size 1200,800 font ',10'\nset datafile separator ','\nset key outside right\n"
+    g << "set terminal pngcairo size 1200,800 font ',10' noenhanced\nset datafile separator ','\nset key outside right\n"
          "set grid\nset xlabel 't [s]'\n";
     for (const RunResult& r : results) {
       const std::string csv = out_dir + "/" + r.controller + ".csv";
