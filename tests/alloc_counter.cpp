@@ -18,7 +18,9 @@ inline void noteFree(const volatile void* p) {
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 // Sanitizers own malloc: count through their allocation hooks instead of interposing.
-#include <sanitizer/allocator_interface.h>
+// Declared here: GCC ships the sanitizer runtimes but not this header.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                          void (*free_hook)(const volatile void*));
 namespace {
 void mallocHook(const volatile void*, std::size_t) { noteAlloc(); }
 void freeHook(const volatile void* p) { noteFree(p); }
