@@ -72,6 +72,7 @@ void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& r
       << "\"rmse_m\": " << arr(m.rmse_m) << ", \"t_c_s\": " << num(m.t_c_s)
       << ", \"converged\": " << (m.converged ? "true" : "false")
       << ", \"max_active_err_after_tc_rad\": " << num(m.max_active_err_after_tc_rad)
+      << ", \"max_active_err_after_fault_rad\": " << (m.fault_time_s < 0.0 ? "null" : num(m.max_active_err_after_fault_rad))
       << ", \"max_passive_excursion_rad\": " << num(m.max_passive_excursion_rad)
       << ", \"peak_torque_Nm\": " << arr(m.peak_torque_Nm)
       << ", \"post_fault_cart_rmse_m\": " << num(m.post_fault_cart_rmse_m)

@@ -64,7 +64,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   std::array<double, 3> sum_sq{};
   double post_sq = 0.0;
   long post_n = 0;
-  fw::JointVec q_at_fault = fw::JointVec::Zero();
+  fw::JointVec q_at_fault = fw::JointVec::Zero();  // each joint's position when it became passive
   fw::JointMask passive = fw::kNoJoints;
   fw::JointReference ref;
   fw::ControlOutput out;
@@ -87,9 +87,9 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
       if (c == k) {
         passive = static_cast<fw::JointMask>(passive | (1u << joint));
         ctl->setPassive(passive, q, qd);
+        q_at_fault[joint] = drives.plant().position()[joint];
       }
     }
-    if (k == fault_cycle) q_at_fault = drives.plant().position();
     task.update(t, passive, q, qd, ref);
     fw::ControlInput in;
     in.q_rad = q;
@@ -116,6 +116,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     }
     active_err[static_cast<std::size_t>(k)] = worst;
     if (k >= fault_cycle) {
+      m.max_active_err_after_fault_rad = std::max(m.max_active_err_after_fault_rad, worst);
       post_sq += e_cart.squaredNorm();
       ++post_n;
       m.post_fault_cart_max_m = std::max(m.post_fault_cart_max_m, e_cart.norm());
@@ -128,7 +129,10 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
       ser.p_actual_m.push_back({p_true.x(), p_true.y(), p_true.z()});
       std::array<double, 6> e{}, qa{}, tau{};
       for (int j = 0; j < 6; ++j) {
-        e[static_cast<std::size_t>(j)] = ref.q_rad[j] - q_true[j];
+        // A passive joint's error is against its original (fully actuated) path: how far the
+        // zero dynamics take it; the task's reference for it is just its measured position.
+        const double q_ref = fw::inMask(passive, j) ? task.nominal().q_rad[j] : ref.q_rad[j];
+        e[static_cast<std::size_t>(j)] = q_ref - q_true[j];
         qa[static_cast<std::size_t>(j)] = q_true[j];
         tau[static_cast<std::size_t>(j)] = out.tau_Nm[j];
       }
@@ -151,7 +155,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     }
     if (!drives.plant().finite() || !out.tau_required_Nm.allFinite() || runaway) {
       m.finite = false;
-      m.diverged_at_s = t;
+      m.diverged_at_s = t + T;  // the state that gave it away is the one at the end of this period
       ++k;
       break;
     }
@@ -159,16 +163,19 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   const long n = k;
   for (int a = 0; a < 3; ++a) m.rmse_m[static_cast<std::size_t>(a)] = std::sqrt(sum_sq[static_cast<std::size_t>(a)] / std::max(1L, n));
   m.post_fault_cart_rmse_m = post_n > 0 ? std::sqrt(post_sq / static_cast<double>(post_n)) : 0.0;
-  // t_c: the first instant after which |e| stays below 2 % of |e(0)| until the fault.
+  // t_c: the first instant after which |e| stays below 2 % of |e(0)| until the fault. A run
+  // that starts on the path has t_c = 0; one that never settles is judged over the whole run.
   const long window = std::min(n, fault_cycle);
-  const double threshold = 0.02 * cart_err_norm[0];
+  const double e0 = n > 0 ? cart_err_norm[0] : 0.0;
   long last_above = -1;
-  for (long i = 0; i < window; ++i) {
-    if (cart_err_norm[static_cast<std::size_t>(i)] >= threshold) last_above = i;
+  if (e0 > 1e-12) {
+    for (long i = 0; i < window; ++i) {
+      if (cart_err_norm[static_cast<std::size_t>(i)] > 0.02 * e0) last_above = i;
+    }
   }
-  m.converged = last_above + 1 < window;
+  m.converged = last_above + 1 < window || e0 <= 1e-12;
   m.t_c_s = static_cast<double>(last_above + 1) * T;
-  const long tc_cycle = last_above + 1;
+  const long tc_cycle = m.converged ? last_above + 1 : 0;
   for (long i = tc_cycle; i < n; ++i) {
     m.max_active_err_after_tc_rad = std::max(m.max_active_err_after_tc_rad, active_err[static_cast<std::size_t>(i)]);
   }

@@ -14,7 +14,8 @@ struct RunMetrics {
   std::array<double, 3> rmse_m{};      // whole-run Cartesian RMSe per axis (34)
   double t_c_s = 0.0;                  // 2 % settling time of the start-up transient
   bool converged = false;              // the Cartesian error got below 2 % of its initial value before the fault
-  double max_active_err_after_tc_rad = 0.0;
+  double max_active_err_after_tc_rad = 0.0;     // over [t_c, end]; over the whole run if not converged
+  double max_active_err_after_fault_rad = 0.0;  // over [t_fault, end]
   double max_passive_excursion_rad = 0.0;
   std::array<double, 6> peak_torque_Nm{};
   double post_fault_cart_rmse_m = 0.0;

@@ -114,11 +114,17 @@ bool CartesianTask::update(double t_s, JointMask passive, const JointVec& q_meas
     ref = ref_;
     return ok;
   }
+  bool seed_acceleration = false;
   if (passive != passive_ || first_underactuated_) {
-    // Switch: the active joints' reference continues from where it was; the passive joints'
-    // velocity filter starts at their measured velocity.
+    // Switch: the active joints' reference continues from the fully actuated one at this very
+    // instant (not the previous sample's, which would stall it by qd T and kick the
+    // acceleration), and this first step's acceleration is the nominal one.
+    if (first_underactuated_ && ok) {
+      ref_.q_rad = nominal_.q_rad;
+      ref_.qdd_rad_s2 = nominal_.qdd_rad_s2;
+      seed_acceleration = true;
+    }
     qd_passive_filt_ = qd_meas_rad_s;
-    qd_ref_prev_ = ref_.qd_rad_s;
     first_underactuated_ = false;
     passive_ = passive;
   }
@@ -149,6 +155,7 @@ bool CartesianTask::update(double t_s, JointMask passive, const JointVec& q_meas
   for (int j = 0; j < kNumJoints; ++j) {
     if (inMask(passive, j)) qd_ref[j] = qd_meas_rad_s[j];
   }
+  if (seed_acceleration) qd_ref_prev_ = qd_ref - params_.period_s * nominal_.qdd_rad_s2;
   const JointVec qdd_raw = (qd_ref - qd_ref_prev_) / params_.period_s;
   ref_.qdd_rad_s2 += alpha_qdd_ * (qdd_raw - ref_.qdd_rad_s2);
   ref_.qd_rad_s = qd_ref;

@@ -82,14 +82,17 @@ void TdVdcController::setPassive(JointMask passive, const JointVec& q_rad, const
   (void)q_rad;
   for (int j = 0; j < kNumJoints; ++j) {
     if (inMask(passive, j) && !inMask(passive_, j)) {
-      // What the arm really received at this joint: nothing. The required velocity starts from
-      // the joint's own motion, so the solved qddr_P takes over without a jump.
-      tau_applied_prev_[j] = 0.0;
-      qdr_passive_[j] = qd_rad_s[j];
+      // The required velocity starts from the joint's own (filtered) motion, so the solved
+      // qddr_P takes over without a jump. The applied-torque memory is left alone: it holds what
+      // was commanded over the last period, which the caller (knowing when the actuator died)
+      // corrects with setAppliedTorque() if the actuator delivered nothing then.
+      qdr_passive_[j] = first_step_ ? qd_rad_s[j] : qd_filt_[j];
     }
   }
   passive_ = passive;
 }
+
+void TdVdcController::setAppliedTorque(const JointVec& tau_applied_Nm) noexcept { tau_applied_prev_ = tau_applied_Nm; }
 
 double TdVdcController::coulomb(double qdr) const noexcept {
   return std::tanh(qdr / params_.friction_smoothing_rad_s);

@@ -50,8 +50,8 @@ class Controller {
   // Starts from a measured state. tau_applied_Nm is what the arm was receiving (e.g. a
   // previous controller's last command) so the first step is bumpless.
   virtual void reset(const JointVec& q_rad, const JointVec& qd_rad_s, const JointVec& tau_applied_Nm) noexcept = 0;
-  // From the next step on, the joints in `passive` deliver no torque. O(1): re-seeds the
-  // history with what the arm really received, so the switch is bumpless.
+  // From this step on, the joints in `passive` deliver no torque. O(1); re-seeds the history
+  // (the passive joints' required motion starts from their own), so the switch is bumpless.
   virtual void setPassive(JointMask passive, const JointVec& q_rad, const JointVec& qd_rad_s) noexcept = 0;
   [[nodiscard]] virtual JointMask passive() const noexcept = 0;
   virtual void step(const ControlInput& in, ControlOutput& out) noexcept = 0;

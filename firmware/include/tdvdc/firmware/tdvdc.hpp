@@ -59,6 +59,9 @@ class TdVdcController final : public Controller {
   void step(const ControlInput& in, ControlOutput& out) noexcept override;
 
   [[nodiscard]] const TdVdcParams& params() const noexcept { return params_; }
+  // Overrides the TDE's memory of the torque the arm received over the last period, e.g. with
+  // the drives' measured torque, or 0 at a joint whose actuator is known to have been dead.
+  void setAppliedTorque(const JointVec& tau_applied_Nm) noexcept;
   // Diagnostics of the last step (data for the fault monitor and logs).
   [[nodiscard]] const JointVec& tdeEstimate_Nm() const noexcept { return H_hat_; }
   [[nodiscard]] const JointVec& requiredVelocity_rad_s() const noexcept { return qdr_prev_; }
