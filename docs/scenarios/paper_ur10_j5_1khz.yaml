@@ -42,7 +42,7 @@ controllers:
   # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).
   td_vdc: {gamma: 1.9, kv_per_s: 20, kj_Nms_per_rad: 1, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, velocity_filter_hz: 0.0, tde_filter_hz: 50.0}
-  smc_pflc: {k_per_s: 160, eta_rad_s2: 800, phi_rad_s: 0.2, friction_compensation: true,
+  smc_pflc: {k_per_s: 640, eta_rad_s2: 400, phi_rad_s: 0.2, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
   ctc: {kp_per_s2: 400, kd_per_s: 320, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
-  pd_g: {kp_Nm_per_rad: [8000, 8000, 4000, 800, 800, 100], kd_Nms_per_rad: [200, 200, 100, 10, 10, 1]}
+  pd_g: {kp_Nm_per_rad: [8000, 8000, 4000, 800, 800, 100], kd_Nms_per_rad: [800, 800, 400, 40, 40, 4]}
