@@ -7,6 +7,9 @@ add_library(firmware
   src/tdvdc.cpp
   src/trajectory.cpp
   src/cartesian_task.cpp
+  src/fault_monitor.cpp
+  src/flight_recorder.cpp
+  src/fault_codes.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)

@@ -38,3 +38,8 @@ add_test(NAME main_job_paper_ur10_j5
          COMMAND ${CMAKE_COMMAND} -DTDVDC=$<TARGET_FILE:tdvdc> -DSCENARIO=${TDVDC_DATA_DIR}/scenarios/paper_ur10_j5.yaml
                  -DOUT=${CMAKE_BINARY_DIR}/test-out/paper_ur10_j5 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_main_job.cmake)
 set_tests_properties(main_job_paper_ur10_j5 PROPERTIES TIMEOUT 600)
+tdvdc_test(test_fault_codes test_fault_codes.cpp)
+target_link_libraries(test_fault_codes PRIVATE tdvdc_app)
+tdvdc_test(test_flight_recorder test_flight_recorder.cpp)
+target_link_libraries(test_flight_recorder PRIVATE tdvdc_app tdvdc_alloc_counter)
+tdvdc_test(test_fault_monitor test_fault_monitor.cpp)

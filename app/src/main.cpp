@@ -17,6 +17,7 @@
 #include "config/model_file.hpp"
 #include "config/scenario_file.hpp"
 #include "demo.hpp"
+#include "faults_doc.hpp"
 #include "report.hpp"
 #include "runner.hpp"
 #include "tune.hpp"
@@ -36,6 +37,7 @@ constexpr const char* kUsage =
     "  tune --scenario FILE --controller NAME --out DIR\n"
     "       the gain sweep behind the scenario gains (docs/tuning.md)\n"
     "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
+    "  faults [--markdown]  print the fault-code table (docs/faults.md) as markdown\n"
     "  help               this text\n";
 
 const std::string kDataDir = TDVDC_DATA_DIR;
@@ -154,6 +156,11 @@ int run(const std::vector<std::string>& args) {
     const tdvdc::app::Options opt(rest, {"--model"}, {});
     const auto model = tdvdc::config::loadRobotModel(opt.get("--model", kDataDir + "/models/ur10_cb3.yaml"));
     std::fputs(tdvdc::sim::makeMjcf(model, tdvdc::sim::MjcfOptions{}).c_str(), stdout);
+    return 0;
+  }
+  if (command == "faults") {
+    const tdvdc::app::Options opt(rest, {}, {"--markdown"});
+    std::fputs(tdvdc::app::faultsMarkdown().c_str(), stdout);
     return 0;
   }
   throw tdvdc::app::UsageError("unknown command '" + command + "'\n" + kUsage);

@@ -1,0 +1,108 @@
+// The fault monitor: per-joint detectors that look at what the drives report and at what the
+// controller estimates, each with its own thresholds and confirmation counts, each raising a
+// code of the one table (fault_codes.hpp). Real-time: update() is noexcept and allocation-free;
+// confirmed faults come out as data.
+//
+// Detectors (the letters of the fault-monitor issue):
+//   a  drive-reported: CiA 402 statusword fault bit, or a non-zero EMCY / 0x603F error code
+//   b  torque tracking: |drive-measured torque - torque the drive was commanded| beyond
+//      abs + rel |command| for N consecutive cycles (drives with torque feedback only)
+//   c  feedback freshness: no new sample (sequence unchanged) for K consecutive cycles; a drive
+//      that never produced a sample within the boot timeout
+//   d  actuator effectiveness (TDE based): implemented in a later step
+//   e  encoder plausibility: reading frozen for F cycles while the joint's reference moves;
+//      a jump between two readings larger than the velocity can explain
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "tdvdc/firmware/controller.hpp"
+#include "tdvdc/firmware/fault_codes.hpp"
+#include "tdvdc/firmware/robot_model.hpp"
+
+namespace tdvdc::fw {
+
+// What the monitor sees of one drive each cycle (the HAL's DriveFeedback, minus HAL types, so
+// that firmware/ stays free of hal/).
+struct DriveSample {
+  double position_rad = 0.0;
+  double velocity_rad_s = 0.0;
+  double torque_Nm = 0.0;
+  bool torque_valid = false;
+  bool drive_fault = false;       // statusword fault bit
+  std::uint16_t error_code = 0;   // EMCY / 0x603F, 0 = none
+  std::uint32_t sequence = 0;     // advances with every new sample
+};
+
+struct MonitorInput {
+  std::array<DriveSample, kNumJoints> drive{};
+  JointVec tau_cmd_Nm = JointVec::Zero();    // commanded in THIS cycle (sent after the update)
+  JointVec qd_ref_rad_s = JointVec::Zero();  // the joints' reference velocity this cycle
+  JointMask passive = kNoJoints;             // joints already known passive (not re-reported)
+};
+
+struct MonitorParams {
+  double period_s = 1e-4;
+  // a
+  bool drive_reported = true;
+  // b
+  bool torque_tracking = true;
+  JointVec torque_residual_abs_Nm = JointVec::Constant(1.0);
+  double torque_residual_rel = 0.2;
+  int torque_residual_cycles = 3;
+  int torque_feedback_delay_cycles = 0;  // the command a measurement answers was sent this many cycles earlier
+  // c
+  int stale_cycles = 3;
+  int boot_timeout_cycles = 10000;  // 1 s at 10 kHz
+  // e
+  bool encoder_plausibility = true;
+  int frozen_cycles = 50;
+  double frozen_min_ref_speed_rad_s = 0.01;  // the joint must move faster than this for "frozen"
+  double jump_margin_rad = 0.01;             // |dq - qd T| beyond this is a jump
+};
+
+// Throws std::invalid_argument naming the parameter, the value and the allowed range.
+void validate(const MonitorParams& params);
+
+struct FaultEvent {
+  FaultCode code = FaultCode::kNone;
+  int joint = -1;  // 0-based, -1 for none
+  std::uint64_t cycle = 0;
+};
+
+struct MonitorOutput {
+  static constexpr int kMaxEvents = 2 * kNumJoints;
+  std::array<FaultEvent, kMaxEvents> events{};  // newly confirmed this cycle
+  int count = 0;
+  JointVec torque_residual_Nm = JointVec::Zero();  // detector b's signal (for the flight recorder)
+};
+
+class FaultMonitor {
+ public:
+  explicit FaultMonitor(const MonitorParams& params);  // throws on bad parameters
+  void reset() noexcept;
+  // One cycle; a fault is reported once per joint and code until reset().
+  void update(const MonitorInput& in, MonitorOutput& out) noexcept;
+  [[nodiscard]] const MonitorParams& params() const noexcept { return params_; }
+
+ private:
+  void raise(FaultCode code, int joint, MonitorOutput& out) noexcept;
+
+  MonitorParams params_;
+  static constexpr int kCommandHistory = 8;
+  std::array<JointVec, kCommandHistory> cmd_history_{};
+  std::uint64_t cycle_ = 0;
+  std::array<std::uint32_t, kNumJoints> last_sequence_{};
+  std::array<int, kNumJoints> stale_count_{};
+  std::array<int, kNumJoints> residual_count_{};
+  std::array<int, kNumJoints> frozen_count_{};
+  std::array<bool, kNumJoints> seen_{};
+  std::array<bool, kNumJoints> have_prev_{};
+  std::array<double, kNumJoints> prev_position_{};
+  std::array<double, kNumJoints> prev_velocity_{};
+  // reported[joint] bit set per code index, so each fault is confirmed once
+  std::array<std::uint32_t, kNumJoints> reported_{};
+};
+
+}  // namespace tdvdc::fw
