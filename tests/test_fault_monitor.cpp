@@ -67,6 +67,8 @@ Detection watch(sim::SimOptions o, std::optional<sim::FaultSpec> fault, fw::Moni
     }
     mi.tau_cmd_Nm = out.tau_Nm;
     mi.qd_ref_rad_s = in.ref.qd_rad_s;
+    mi.tde_estimate_Nm = ctl.tdeEstimate_Nm();
+    mi.tde_valid = true;
     monitor.update(mi, mo);
     for (int e = 0; e < mo.count; ++e) {
       if (!det.first) det.first = mo.events[static_cast<std::size_t>(e)];
@@ -107,13 +109,18 @@ TEST(FaultMonitor, DriveReportedDeadActuatorIsDetectedAtOnce) {
   expectDetected(d, fw::FaultCode::kDriveReportedFault, 5, kAt, 10);
 }
 
-TEST(FaultMonitor, SilentDeadActuatorRaisesNothingBeforeTheFault) {
-  // Measured = commanded (the current loop believes it), so a-c see nothing: this case is
-  // detector d's, not implemented yet. Until then: nothing may be raised before the fault.
-  const auto d = watch(sim::SimOptions::ideal(), fault(sim::FaultKind::kActuatorDeadSilent, 5, kAt), {}, 6000);
-  if (d.first) {
-    EXPECT_GE(static_cast<long>(d.first->cycle), kAt) << "a false detection before the fault";
+TEST(FaultMonitor, SilentDeadActuatorIsCaughtByTheTdeEffectivenessResidualIdealSensing) {
+  // Measured = commanded (the current loop believes it), so a-c see nothing: detector d's case.
+  // Measured so far (ideal sensing): joint 2 in 5 cycles, joint 5 in 7, joint 6 in 322 (the
+  // light wrist's required torque is small, so its TDE estimate runs away slowly).
+  fw::MonitorParams mp;
+  mp.actuator_effectiveness = true;
+  for (int joint : {2, 5}) {
+    const auto d = watch(sim::SimOptions::ideal(), fault(sim::FaultKind::kActuatorDeadSilent, joint, kAt), mp, 7000);
+    expectDetected(d, fw::FaultCode::kActuatorIneffective, joint, kAt, 200);
   }
+  const auto d6 = watch(sim::SimOptions::ideal(), fault(sim::FaultKind::kActuatorDeadSilent, 6, kAt), mp, 7000);
+  expectDetected(d6, fw::FaultCode::kActuatorIneffective, 6, kAt, 500);
 }
 
 TEST(FaultMonitor, TorqueCappedIsCaughtByTheTorqueResidual) {

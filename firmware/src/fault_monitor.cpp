@@ -42,6 +42,14 @@ void validate(const MonitorParams& p) {
   require(p.stale_cycles >= 1, "stale_cycles", p.stale_cycles, "a count >= 1");
   require(p.boot_timeout_cycles > p.stale_cycles, "boot_timeout_cycles", p.boot_timeout_cycles,
           "more cycles than stale_cycles (a boot timeout shorter than the freshness timeout is inconsistent)");
+  require(p.effectiveness_window_cycles >= 1 && p.effectiveness_window_cycles < 1023, "effectiveness_window_cycles",
+          p.effectiveness_window_cycles, "a window in [1, 1022] cycles");
+  for (int j = 0; j < kNumJoints; ++j) {
+    require(p.effectiveness_threshold_Nm[j] > 0.0, "effectiveness_threshold_Nm", p.effectiveness_threshold_Nm[j],
+            "a torque > 0 N m per joint");
+  }
+  require(p.effectiveness_cycles >= 1, "effectiveness_cycles", p.effectiveness_cycles, "a confirmation count >= 1");
+  require(p.warmup_cycles >= 0, "warmup_cycles", p.warmup_cycles, "a count >= 0");
   require(p.frozen_cycles >= 2, "frozen_cycles", p.frozen_cycles, "a count >= 2");
   require(p.frozen_min_ref_speed_rad_s > 0.0, "frozen_min_ref_speed_rad_s", p.frozen_min_ref_speed_rad_s,
           "a speed > 0 rad/s");
@@ -65,6 +73,8 @@ void FaultMonitor::reset() noexcept {
   prev_position_.fill(0.0);
   prev_velocity_.fill(0.0);
   reported_.fill(0);
+  for (auto& h : tde_history_) h.setZero();
+  effectiveness_count_.fill(0);
 }
 
 void FaultMonitor::raise(FaultCode code, int joint, MonitorOutput& out) noexcept {
@@ -77,6 +87,26 @@ void FaultMonitor::raise(FaultCode code, int joint, MonitorOutput& out) noexcept
 void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
   out.count = 0;
   out.torque_residual_Nm.setZero();
+  out.effectiveness_Nm.setZero();
+  // d: how far the TDE estimate moved over the last W cycles.
+  const auto W = static_cast<std::uint64_t>(params_.effectiveness_window_cycles);
+  tde_history_[cycle_ % kMaxWindow] = in.tde_estimate_Nm;
+  const bool d_on = params_.actuator_effectiveness && in.tde_valid && cycle_ >= W &&
+                    cycle_ >= static_cast<std::uint64_t>(params_.warmup_cycles);
+  if (d_on) {
+    const JointVec& old = tde_history_[(cycle_ - W) % kMaxWindow];
+    for (int j = 0; j < kNumJoints; ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      const double moved = std::abs(in.tde_estimate_Nm[j] - old[j]);
+      out.effectiveness_Nm[j] = moved;
+      if (inMask(in.passive, j)) {
+        effectiveness_count_[k] = 0;
+        continue;
+      }
+      effectiveness_count_[k] = moved > params_.effectiveness_threshold_Nm[j] ? effectiveness_count_[k] + 1 : 0;
+      if (effectiveness_count_[k] >= params_.effectiveness_cycles) raise(FaultCode::kActuatorIneffective, j, out);
+    }
+  }
   // The sample read this cycle answers the command sent 1 + delay cycles ago.
   const int lag = 1 + params_.torque_feedback_delay_cycles;
   const bool have_command = cycle_ >= static_cast<std::uint64_t>(lag);

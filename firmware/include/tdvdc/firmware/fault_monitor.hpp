@@ -9,7 +9,11 @@
 //      abs + rel |command| for N consecutive cycles (drives with torque feedback only)
 //   c  feedback freshness: no new sample (sequence unchanged) for K consecutive cycles; a drive
 //      that never produced a sample within the boot timeout
-//   d  actuator effectiveness (TDE based): implemented in a later step
+//   d  actuator effectiveness (TDE based), for actuators that fail silently: when a joint stops
+//      receiving the torque it is commanded, the TDE sees the missing torque as a disturbance
+//      every cycle, H_hat(k+1) - H_hat(k) = n(k) + H(k) instead of ~0 (n: the required torque),
+//      so its estimate runs away; flagged when H_hat moves by more than a per-joint threshold
+//      within a window of W cycles, for N consecutive cycles
 //   e  encoder plausibility: reading frozen for F cycles while the joint's reference moves;
 //      a jump between two readings larger than the velocity can explain
 #pragma once
@@ -39,6 +43,8 @@ struct MonitorInput {
   std::array<DriveSample, kNumJoints> drive{};
   JointVec tau_cmd_Nm = JointVec::Zero();    // commanded in THIS cycle (sent after the update)
   JointVec qd_ref_rad_s = JointVec::Zero();  // the joints' reference velocity this cycle
+  JointVec tde_estimate_Nm = JointVec::Zero();  // the controller's H_hat this cycle (detector d)
+  bool tde_valid = false;                       // false: the controller has no TDE (d is off)
   JointMask passive = kNoJoints;             // joints already known passive (not re-reported)
 };
 
@@ -55,6 +61,14 @@ struct MonitorParams {
   // c
   int stale_cycles = 3;
   int boot_timeout_cycles = 10000;  // 1 s at 10 kHz
+  // d (off by default for now: on realistic sensing its window statistic raises false alarms on
+  // the heavy joints, and a frozen encoder trips it on a neighbouring joint first; see
+  // docs/faults.md's notes and tests/test_fault_monitor.cpp)
+  bool actuator_effectiveness = false;
+  int effectiveness_window_cycles = 100;             // W
+  JointVec effectiveness_threshold_Nm = JointVec(6.6, 6.6, 3.0, 1.12, 1.12, 1.12);  // 2 % of the UR10 limits
+  int effectiveness_cycles = 5;                      // N
+  int warmup_cycles = 2000;                          // d ignores the start-up transient
   // e
   bool encoder_plausibility = true;
   int frozen_cycles = 50;
@@ -76,6 +90,7 @@ struct MonitorOutput {
   std::array<FaultEvent, kMaxEvents> events{};  // newly confirmed this cycle
   int count = 0;
   JointVec torque_residual_Nm = JointVec::Zero();  // detector b's signal (for the flight recorder)
+  JointVec effectiveness_Nm = JointVec::Zero();    // detector d's: |H_hat(k) - H_hat(k - W)|
 };
 
 class FaultMonitor {
@@ -101,6 +116,9 @@ class FaultMonitor {
   std::array<bool, kNumJoints> have_prev_{};
   std::array<double, kNumJoints> prev_position_{};
   std::array<double, kNumJoints> prev_velocity_{};
+  static constexpr int kMaxWindow = 1024;
+  std::array<JointVec, kMaxWindow> tde_history_{};  // ring of H_hat, W + 1 deep
+  std::array<int, kNumJoints> effectiveness_count_{};
   // reported[joint] bit set per code index, so each fault is confirmed once
   std::array<std::uint32_t, kNumJoints> reported_{};
 };
