@@ -123,6 +123,26 @@ TEST(FaultMonitor, SilentDeadActuatorIsCaughtByTheTdeEffectivenessResidualIdealS
   expectDetected(d6, fw::FaultCode::kActuatorIneffective, 6, kAt, 500);
 }
 
+// Detector d with realistic sensing and no torque feedback: no false alarm over 2 s fault-free,
+// and the silent dead actuator caught on joints 2, 3, 5 (measured 23, 26, 80 cycles). Joint 6,
+// whose required torque is tiny, is not caught within 0.3 s yet: the gap the next step closes.
+TEST(FaultMonitor, DetectorDRealisticSensingNoFalseAlarmAndLoadedJoints) {
+  sim::SimOptions o = sim::SimOptions::realistic();
+  o.disturbance = sim::Disturbance::kPaperEq33;
+  o.torque_feedback = false;
+  fw::MonitorParams mp;
+  mp.actuator_effectiveness = true;
+  mp.torque_feedback_delay_cycles = o.transport_delay_cycles;
+  const auto clean = watch(o, std::nullopt, mp, 20000);
+  EXPECT_FALSE(clean.first.has_value()) << (clean.first ? fw::faultName(clean.first->code) : "") << " on joint "
+                                        << (clean.first ? clean.first->joint + 1 : 0) << " at cycle "
+                                        << (clean.first ? clean.first->cycle : 0);
+  for (int joint : {2, 3, 5}) {
+    const auto d = watch(o, fault(sim::FaultKind::kActuatorDeadSilent, joint, kAt), mp, 8000);
+    expectDetected(d, fw::FaultCode::kActuatorIneffective, joint, kAt, 200);
+  }
+}
+
 TEST(FaultMonitor, TorqueCappedIsCaughtByTheTorqueResidual) {
   const auto d = watch(sim::SimOptions::ideal(), fault(sim::FaultKind::kTorqueCapped, 2, kAt), {}, 6000);
   expectDetected(d, fw::FaultCode::kTorqueTrackingResidual, 2, kAt, 10);

@@ -1,5 +1,7 @@
 #include "tdvdc/firmware/fault_monitor.hpp"
 
+#include "tdvdc/firmware/filters.hpp"
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -48,6 +50,8 @@ void validate(const MonitorParams& p) {
     require(p.effectiveness_threshold_Nm[j] > 0.0, "effectiveness_threshold_Nm", p.effectiveness_threshold_Nm[j],
             "a torque > 0 N m per joint");
   }
+  require(p.effectiveness_filter_hz >= 0.0 && p.effectiveness_filter_hz < 0.5 / p.period_s, "effectiveness_filter_hz",
+          p.effectiveness_filter_hz, "0 (off) or a cut-off below the Nyquist frequency 0.5 / period_s");
   require(p.effectiveness_cycles >= 1, "effectiveness_cycles", p.effectiveness_cycles, "a confirmation count >= 1");
   require(p.warmup_cycles >= 0, "warmup_cycles", p.warmup_cycles, "a count >= 0");
   require(p.frozen_cycles >= 2, "frozen_cycles", p.frozen_cycles, "a count >= 2");
@@ -58,6 +62,7 @@ void validate(const MonitorParams& p) {
 
 FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
   validate(params_);
+  alpha_effectiveness_ = lowPassGain(params_.effectiveness_filter_hz, params_.period_s);
   reset();
 }
 
@@ -74,6 +79,7 @@ void FaultMonitor::reset() noexcept {
   prev_velocity_.fill(0.0);
   reported_.fill(0);
   for (auto& h : tde_history_) h.setZero();
+  tde_filtered_.setZero();
   effectiveness_count_.fill(0);
 }
 
@@ -90,14 +96,15 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
   out.effectiveness_Nm.setZero();
   // d: how far the TDE estimate moved over the last W cycles.
   const auto W = static_cast<std::uint64_t>(params_.effectiveness_window_cycles);
-  tde_history_[cycle_ % kMaxWindow] = in.tde_estimate_Nm;
+  tde_filtered_ = cycle_ == 0 ? in.tde_estimate_Nm : JointVec(tde_filtered_ + alpha_effectiveness_ * (in.tde_estimate_Nm - tde_filtered_));
+  tde_history_[cycle_ % kMaxWindow] = tde_filtered_;
   const bool d_on = params_.actuator_effectiveness && in.tde_valid && cycle_ >= W &&
                     cycle_ >= static_cast<std::uint64_t>(params_.warmup_cycles);
   if (d_on) {
     const JointVec& old = tde_history_[(cycle_ - W) % kMaxWindow];
     for (int j = 0; j < kNumJoints; ++j) {
       const auto k = static_cast<std::size_t>(j);
-      const double moved = std::abs(in.tde_estimate_Nm[j] - old[j]);
+      const double moved = std::abs(tde_filtered_[j] - old[j]);
       out.effectiveness_Nm[j] = moved;
       if (inMask(in.passive, j)) {
         effectiveness_count_[k] = 0;

@@ -61,11 +61,11 @@ struct MonitorParams {
   // c
   int stale_cycles = 3;
   int boot_timeout_cycles = 10000;  // 1 s at 10 kHz
-  // d (off by default for now: on realistic sensing its window statistic raises false alarms on
-  // the heavy joints, and a frozen encoder trips it on a neighbouring joint first; see
-  // docs/faults.md's notes and tests/test_fault_monitor.cpp)
+  // d (off by default for now: it misses an unloaded dead wrist-3 joint and a frozen encoder trips
+  // it on a neighbouring joint before e confirms; tests/test_fault_monitor.cpp has the figures)
   bool actuator_effectiveness = false;
   int effectiveness_window_cycles = 100;             // W
+  double effectiveness_filter_hz = 20.0;             // low-pass on H_hat before differencing (0 = off)
   JointVec effectiveness_threshold_Nm = JointVec(6.6, 6.6, 3.0, 1.12, 1.12, 1.12);  // 2 % of the UR10 limits
   int effectiveness_cycles = 5;                      // N
   int warmup_cycles = 2000;                          // d ignores the start-up transient
@@ -117,7 +117,9 @@ class FaultMonitor {
   std::array<double, kNumJoints> prev_position_{};
   std::array<double, kNumJoints> prev_velocity_{};
   static constexpr int kMaxWindow = 1024;
-  std::array<JointVec, kMaxWindow> tde_history_{};  // ring of H_hat, W + 1 deep
+  std::array<JointVec, kMaxWindow> tde_history_{};  // ring of filtered H_hat, W + 1 deep
+  JointVec tde_filtered_ = JointVec::Zero();
+  double alpha_effectiveness_ = 1.0;
   std::array<int, kNumJoints> effectiveness_count_{};
   // reported[joint] bit set per code index, so each fault is confirmed once
   std::array<std::uint32_t, kNumJoints> reported_{};
