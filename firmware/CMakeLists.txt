@@ -10,6 +10,7 @@ add_library(firmware
   src/fault_monitor.cpp
   src/flight_recorder.cpp
   src/fault_codes.cpp
+  src/mode_machine.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)
