@@ -121,6 +121,50 @@ TEST(Scenario, DivergingControllerIsReportedWithItsTime) {
   EXPECT_TRUE(ok.metrics.finite);
 }
 
+// ---- detection by the fault monitor instead of an announced fault ---------------------------
+
+std::string detectText() {
+  std::ifstream f(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+TEST(Scenario, MonitorDetectsJoint5AndTheArmKeepsTracking) {
+  const config::Scenario s = parse(detectText());
+  const app::RunResult r = app::runController(s, "td_vdc", 100);
+  const auto& m = r.metrics;
+  std::printf("detected %s on joint %d at %.4f s, final mode %s, post-fault RMSe %.5f mm\n", m.detected_code.c_str(),
+              m.detected_joint, m.detected_at_s, m.final_mode.c_str(), 1e3 * m.post_fault_cart_rmse_m);
+  EXPECT_EQ(m.detected_code, "drive_reported_fault");
+  EXPECT_EQ(m.detected_joint, 5);
+  EXPECT_LE(m.detected_at_s - 2.0, 10 * s.period_s + 1e-12);  // within 10 cycles
+  EXPECT_EQ(m.final_mode, "underactuated");
+  EXPECT_TRUE(m.finite);
+  EXPECT_LE(m.post_fault_cart_rmse_m, 1e-3);  // issue 4: <= 1 mm
+  EXPECT_LE(m.post_fault_cart_rmse_m, 1e-5);  // and as good as the announced fault
+}
+
+TEST(Scenario, MonitorDetectsJoint6AndTheArmKeepsTracking) {
+  const config::Scenario s = parse(replaced(detectText(), "{joint: 5, kind: actuator_dead_reported", "{joint: 6, kind: actuator_dead_reported"));
+  const app::RunResult r = app::runController(s, "td_vdc", 100);
+  EXPECT_EQ(r.metrics.detected_joint, 6);
+  EXPECT_EQ(r.metrics.final_mode, "underactuated");
+  EXPECT_LE(r.metrics.post_fault_cart_rmse_m, 1e-3);
+  std::printf("joint 6 dead: post-fault RMSe %.5f mm\n", 1e3 * r.metrics.post_fault_cart_rmse_m);
+}
+
+TEST(Scenario, SecondDeadActuatorLeadsToAControlledStop) {
+  // 5 then 6: the task cannot be held with two passive wrist joints (max_passive = 1), so the
+  // arm stops on the safe-stop ramp and latches; the outcome is reported, nothing diverges.
+  const config::Scenario s =
+      parse(replaced(detectText(), "  - {joint: 5, kind: actuator_dead_reported, at_s: 2.0}\n",
+                     "  - {joint: 5, kind: actuator_dead_reported, at_s: 2.0}\n"
+                     "  - {joint: 6, kind: actuator_dead_reported, at_s: 3.0}\n"));
+  const app::RunResult r = app::runController(s, "td_vdc", 100);
+  std::printf("5 then 6: final mode %s, finite %d\n", r.metrics.final_mode.c_str(), r.metrics.finite);
+  EXPECT_TRUE(r.metrics.finite);
+  EXPECT_EQ(r.metrics.final_mode, "latched");
+}
+
 // ---- bad input refused before the run ------------------------------------------------------
 
 std::string refusal(const std::string& text) {
@@ -134,7 +178,7 @@ std::string refusal(const std::string& text) {
 
 TEST(ScenarioFile, ShippedScenariosLoad) {
   for (const char* f : {"paper_ur10_j5", "paper_ur10_j5_ideal", "paper_ur10_j5_realistic", "paper_ur10_j5_1khz",
-                        "paper_ur10_j5_free"}) {
+                        "paper_ur10_j5_free", "paper_ur10_j5_detect"}) {
     EXPECT_NO_THROW(config::loadScenario(test::kDataDir + "/scenarios/" + f + ".yaml")) << f;
   }
 }

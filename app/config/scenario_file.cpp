@@ -178,8 +178,8 @@ std::vector<std::string> ControllerSet::names() const {
 Scenario parseScenario(const std::string& yaml_text, const std::string& source_name, const std::string& base_dir) {
   const YamlField root = parseYamlText(yaml_text, source_name);
   requireKeys(root, {"name", "description", "period_s", "duration_s", "models", "plant", "disturbance",
-                     "initial_offset_rad", "trajectory", "task", "faults", "lambda_per_s", "velocity_filter_hz",
-                     "controllers"});
+                     "initial_offset_rad", "trajectory", "task", "faults", "fault_handling", "lambda_per_s",
+                     "velocity_filter_hz", "controllers"});
   Scenario s;
   s.source_path = source_name;
   s.name = readString(requireKey(root, "name"));
@@ -205,6 +205,7 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   const std::string dist = readChoice(requireKey(root, "disturbance"), {"none", "paper_eq33"});
   s.sim.disturbance = dist == "none" ? sim::Disturbance::kNone : sim::Disturbance::kPaperEq33;
   s.sim.faults = readFaults(requireKey(root, "faults"));
+  if (auto f = optionalKey(root, "fault_handling")) s.fault_handling = readChoice(*f, {"known_instant", "monitor"});
   for (std::size_t i = 0; i < s.sim.faults.size(); ++i) {
     if (s.sim.faults[i].at_s > s.duration_s) {
       fail(element(requireKey(root, "faults"), i), "at_s " + formatNumber(s.sim.faults[i].at_s) + " s is after the end",

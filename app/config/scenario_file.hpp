@@ -48,6 +48,9 @@ struct Scenario {
   // First-order low-pass on the measured joint velocities, applied before every controller and
   // the task alike (0 = off): encoder-differentiated velocity needs it (control.md §16).
   double velocity_filter_hz = 0.0;
+  // How the controller learns of a fault: "known_instant" (told when the actuator dies, the
+  // paper's assumption) or "monitor" (the fault monitor detects it and the mode machine reacts).
+  std::string fault_handling = "known_instant";
   ControllerSet controllers;
 };
 

@@ -55,6 +55,10 @@ void printTable(const config::Scenario& s, const std::vector<RunResult>& results
                 m.peak_torque_Nm[1], m.peak_torque_Nm[2], m.peak_torque_Nm[3], m.peak_torque_Nm[4], m.peak_torque_Nm[5]);
     if (!m.finite) std::printf("  DIVERGED at t = %.4f s", m.diverged_at_s);
     if (!m.converged) std::printf("  (did not settle within 2 %% before the fault)");
+    if (m.detected_at_s >= 0.0) {
+      std::printf("  detected %s on joint %d at %.4f s, final mode %s", m.detected_code.c_str(), m.detected_joint,
+                  m.detected_at_s, m.final_mode.c_str());
+    }
     if (r.controller == "td_vdc" && m.fault_time_s >= 0.0) {
       std::printf("  Theorem-1 residual max %.1e N m", m.max_passive_required_torque_Nm);
     }
@@ -82,6 +86,9 @@ void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& r
       << ", \"diverged_at_s\": " << (m.finite ? "null" : num(m.diverged_at_s))
       << ", \"within_torque_limits\": " << (m.within_torque_limits ? "true" : "false")
       << ", \"fault_time_s\": " << (m.fault_time_s < 0.0 ? "null" : num(m.fault_time_s))
+      << ", \"detected_at_s\": " << (m.detected_at_s < 0.0 ? "null" : num(m.detected_at_s))
+      << ", \"detected_code\": \"" << m.detected_code << "\", \"detected_joint\": " << m.detected_joint
+      << ", \"final_mode\": \"" << m.final_mode << "\""
       << ", \"wall_s\": " << num(m.wall_s) << "}";
   }
   f << "\n}}\n";

@@ -7,7 +7,9 @@
 
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/chain.hpp"
+#include "tdvdc/firmware/fault_monitor.hpp"
 #include "tdvdc/firmware/filters.hpp"
+#include "tdvdc/firmware/mode_machine.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 
 namespace tdvdc::app {
@@ -43,15 +45,28 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   const double T = s.period_s;
   const auto steps = static_cast<long>(std::llround(s.duration_s / T));
 
-  // Until the fault monitor lands, the controller learns of a dead actuator at the instant it
-  // dies (control.md §13.5); the other fault kinds are not acted on here.
-  std::vector<std::pair<long, int>> switches;  // (cycle, joint index)
+  // known_instant: the controller learns of a dead actuator at the instant it dies (control.md
+  // §13.5; other fault kinds are not acted on). monitor: the fault monitor detects, the mode
+  // machine reacts (underactuated, or a safe stop).
+  const bool use_monitor = s.fault_handling == "monitor";
+  std::vector<std::pair<long, int>> switches;  // (cycle, joint index), known_instant only
   for (const sim::FaultSpec& f : s.sim.faults) {
-    if (!isDead(f.kind)) continue;
     const long c = f.at_cycle >= 0 ? static_cast<long>(f.at_cycle) : static_cast<long>(std::ceil(f.at_s / T - 1e-9));
-    switches.emplace_back(c, f.joint - 1);
+    if (!isDead(f.kind) && !use_monitor) continue;
+    if (!use_monitor) switches.emplace_back(c, f.joint - 1);
     if (m.fault_time_s < 0.0 || static_cast<double>(c) * T < m.fault_time_s) m.fault_time_s = static_cast<double>(c) * T;
   }
+  fw::MonitorParams monitor_params;
+  monitor_params.period_s = T;
+  monitor_params.torque_feedback_delay_cycles = s.sim.transport_delay_cycles;
+  fw::FaultMonitor monitor(monitor_params);
+  fw::ModeParams mode_params;
+  mode_params.period_s = T;
+  fw::ModeMachine modes(mode_params);
+  auto* tdvdc = dynamic_cast<fw::TdVdcController*>(ctl.get());  // its TDE feeds detector d
+  bool stopping = false;
+  fw::JointVec q_stop = fw::JointVec::Zero(), qd_stop = fw::JointVec::Zero();
+  fw::MonitorOutput monitor_out;
   const long fault_cycle = m.fault_time_s < 0.0 ? steps : static_cast<long>(std::llround(m.fault_time_s / T));
 
   const fw::JointVec q0 = task.startJoints() + s.initial_offset_rad;
@@ -91,12 +106,62 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
       }
     }
     task.update(t, passive, q, qd, ref);
+    if (stopping) modes.safeStopReference(q_stop, qd_stop, modes.timeSinceStop_s(), ref);
     fw::ControlInput in;
     in.q_rad = q;
     in.qd_rad_s = qd;
     in.ref = ref;
     in.dt_s = T;
     ctl->step(in, out);
+    fw::JointMask enabled = static_cast<fw::JointMask>(~passive & 0x3F);
+    if (use_monitor) {
+      fw::MonitorInput mi;
+      for (std::size_t j = 0; j < 6; ++j) {
+        const hal::DriveFeedback& d = fb.drive[j];
+        mi.drive[j] = {d.position_rad,  d.velocity_rad_s, d.torque_Nm, d.torque_valid,
+                       hal::statusword::isFault(d.statusword), d.error_code, d.sequence};
+      }
+      mi.tau_cmd_Nm = out.tau_Nm;
+      mi.qd_ref_rad_s = ref.qd_rad_s;
+      mi.passive = passive;
+      if (tdvdc != nullptr) {
+        mi.tde_estimate_Nm = tdvdc->tdeEstimate_Nm();
+        mi.tde_valid = true;
+      }
+      monitor.update(mi, monitor_out);
+      if (monitor_out.count > 0 && m.detected_at_s < 0.0) {
+        m.detected_at_s = t;
+        m.detected_code = fw::faultName(monitor_out.events[0].code);
+        m.detected_joint = monitor_out.events[0].joint + 1;
+      }
+      const fw::ModeDecision dec = modes.onCycle(monitor_out, true, qd);
+      if (dec.newly_passive != fw::kNoJoints) {
+        // In the same cycle: zero torque and disable at the dead drives, underactuated control.
+        passive = dec.passive;
+        ctl->setPassive(passive, q, qd);
+        if (tdvdc != nullptr) {
+          // The dead actuators delivered nothing since they died.
+          fw::JointVec applied = out.tau_Nm;
+          for (int j = 0; j < 6; ++j) {
+            if (fw::inMask(passive, j)) applied[j] = 0.0;
+          }
+          tdvdc->setAppliedTorque(applied);
+        }
+        for (int j = 0; j < 6; ++j) {
+          if (fw::inMask(passive, j)) out.tau_Nm[j] = 0.0;
+        }
+        for (int j = 0; j < 6; ++j) {
+          if (fw::inMask(dec.newly_passive, j)) q_at_fault[j] = drives.plant().position()[j];
+        }
+      }
+      if (dec.safe_stop_started) {
+        stopping = true;
+        q_stop = q;
+        qd_stop = qd;
+      }
+      enabled = dec.enable;
+      m.final_mode = fw::modeName(dec.mode);
+    }
 
     // Ground truth at time t (before this period is integrated).
     const fw::JointVec q_true = drives.plant().position();
@@ -143,7 +208,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     }
 
     for (int j = 0; j < fw::kNumJoints; ++j) {
-      cmd.drive[static_cast<std::size_t>(j)] = {out.tau_Nm[j], !fw::inMask(passive, j), false};
+      cmd.drive[static_cast<std::size_t>(j)] = {out.tau_Nm[j], fw::inMask(enabled, j), false};
     }
     drives.cycle(cmd, fb);
     // Diverged: the state blew up, or a joint runs away at more than 5x its speed limit (a real

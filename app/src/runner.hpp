@@ -4,6 +4,7 @@
 
 #include <array>
 #include <string>
+#include <string>
 #include <vector>
 
 #include "config/scenario_file.hpp"
@@ -27,6 +28,11 @@ struct RunMetrics {
   bool within_torque_limits = true;    // no command was ever clamped
   double wall_s = 0.0;
   double fault_time_s = -1.0;          // first dead-actuator fault, < 0: none
+  // With fault_handling: monitor, the first confirmed fault and the mode at the end.
+  double detected_at_s = -1.0;         // < 0: nothing detected
+  std::string detected_code = "none";
+  int detected_joint = 0;              // 1-based, 0 = none
+  std::string final_mode = "fully_actuated";
 };
 
 // Decimated time series (every `record_every` cycles).
