@@ -51,6 +51,7 @@ struct Scenario {
   // How the controller learns of a fault: "known_instant" (told when the actuator dies, the
   // paper's assumption) or "monitor" (the fault monitor detects it and the mode machine reacts).
   std::string fault_handling = "known_instant";
+  bool detector_d = false;  // the monitor's TDE effectiveness detector (set by `tdvdc fault-matrix`)
   ControllerSet controllers;
 };
 

@@ -17,6 +17,7 @@
 #include "config/model_file.hpp"
 #include "config/scenario_file.hpp"
 #include "demo.hpp"
+#include "fault_matrix.hpp"
 #include "faults_doc.hpp"
 #include "report.hpp"
 #include "runner.hpp"
@@ -34,6 +35,9 @@ constexpr const char* kUsage =
     "  scenario FILE --out DIR [--controllers a,b,...] [--no-plots]\n"
     "       run the scenario's controllers in simulated time; print a table like the paper's\n"
     "       Table 2 and write DIR/results.json, DIR/<controller>.csv and plots\n"
+    "  fault-matrix --scenario FILE --out DIR\n"
+    "       every joint x fault kind x 3 fault times, with and without torque feedback, detected by the\n"
+    "       fault monitor (work in progress: docs/fault_monitor.md)\n"
     "  tune --scenario FILE --controller NAME --out DIR\n"
     "       the gain sweep behind the scenario gains (docs/tuning.md)\n"
     "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
@@ -142,6 +146,15 @@ int run(const std::vector<std::string>& args) {
     return tdvdc::app::runDemo(d);
   }
   if (command == "scenario") return runScenario(rest);
+  if (command == "fault-matrix") {
+    const tdvdc::app::Options opt(rest, {"--scenario", "--out"}, {});
+    for (const char* k : {"--scenario", "--out"}) {
+      if (!opt.has(k)) throw tdvdc::app::UsageError(std::string("fault-matrix needs ") + k);
+    }
+    tdvdc::app::FaultMatrixOptions fm;
+    fm.out_dir = opt.get("--out", "");
+    return tdvdc::app::runFaultMatrix(tdvdc::config::loadScenario(opt.get("--scenario", "")), fm);
+  }
   if (command == "tune") {
     const tdvdc::app::Options opt(rest, {"--scenario", "--controller", "--out"}, {});
     for (const char* k : {"--scenario", "--controller", "--out"}) {

@@ -59,6 +59,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   fw::MonitorParams monitor_params;
   monitor_params.period_s = T;
   monitor_params.torque_feedback_delay_cycles = s.sim.transport_delay_cycles;
+  monitor_params.actuator_effectiveness = s.detector_d;
   fw::FaultMonitor monitor(monitor_params);
   fw::ModeParams mode_params;
   mode_params.period_s = T;
