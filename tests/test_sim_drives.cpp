@@ -254,6 +254,17 @@ TEST(SimDrives, EncoderAndTorqueQuantization) {
   EXPECT_EQ(again.fb.back().drive[2].position_rad, r.fb.back().drive[2].position_rad) << "seeded: repeatable";
 }
 
+TEST(SimDrives, FirstSampleReportsTheInitialVelocity) {
+  sim::SimOptions o = sim::SimOptions::ideal();
+  o.velocity_from_encoder = true;
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  fw::JointVec qd0;
+  qd0 << 0.5, -0.4, 0.3, -0.2, 0.1, 1.0;
+  hal::BusFeedback fb;
+  drives.reset(test::homePose(), qd0, fb);
+  for (int j = 0; j < 6; ++j) EXPECT_NEAR(fb.drive[static_cast<std::size_t>(j)].velocity_rad_s, qd0[j], 1e-9);
+}
+
 TEST(SimDrives, NoTorqueFeedbackWhenTheDrivesHaveNone) {
   sim::SimOptions o = sim::SimOptions::ideal();
   o.torque_feedback = false;

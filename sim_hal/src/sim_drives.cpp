@@ -78,7 +78,8 @@ void SimulatedDrives::reset(const fw::JointVec& q_rad, const fw::JointVec& qd_ra
   for (int j = 0; j < fw::kNumJoints; ++j) {
     const auto k = static_cast<std::size_t>(j);
     reading_rad_[k] = encoderReading(q_rad[j]);
-    prev_reading_rad_[k] = reading_rad_[k];
+    // So that an encoder-differentiated first sample reports the initial velocity, not 0.
+    prev_reading_rad_[k] = reading_rad_[k] - qd_rad_s[j] * options_.period_s;
   }
   sample(feedback);
 }
