@@ -60,11 +60,7 @@ Detection watch(sim::SimOptions o, std::optional<sim::FaultSpec> fault, fw::Moni
     in.ref.qdd_rad_s2 = -A * w * w * std::sin(w * t);
     ctl.step(in, out);
     fw::MonitorInput mi;
-    for (std::size_t j = 0; j < 6; ++j) {
-      const hal::DriveFeedback& d = fb.drive[j];
-      mi.drive[j] = {d.position_rad, d.velocity_rad_s, d.torque_Nm, d.torque_valid, hal::statusword::isFault(d.statusword),
-                     d.error_code, d.sequence};
-    }
+    for (std::size_t j = 0; j < 6; ++j) mi.drive[j] = hal::toDriveSample(fb.drive[j]);
     mi.tau_cmd_Nm = out.tau_Nm;
     mi.qd_ref_rad_s = in.ref.qd_rad_s;
     mi.tde_estimate_Nm = ctl.tdeEstimate_Nm();

@@ -117,11 +117,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     fw::JointMask enabled = static_cast<fw::JointMask>(~passive & 0x3F);
     if (use_monitor) {
       fw::MonitorInput mi;
-      for (std::size_t j = 0; j < 6; ++j) {
-        const hal::DriveFeedback& d = fb.drive[j];
-        mi.drive[j] = {d.position_rad,  d.velocity_rad_s, d.torque_Nm, d.torque_valid,
-                       hal::statusword::isFault(d.statusword), d.error_code, d.sequence};
-      }
+      for (std::size_t j = 0; j < 6; ++j) mi.drive[j] = hal::toDriveSample(fb.drive[j]);
       mi.tau_cmd_Nm = out.tau_Nm;
       mi.qd_ref_rad_s = ref.qd_rad_s;
       mi.passive = passive;
@@ -227,6 +223,8 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     }
   }
   const long n = k;
+  // known_instant has no mode machine: its mode follows from the passive set.
+  if (!use_monitor) m.final_mode = fw::modeName(passive == fw::kNoJoints ? fw::Mode::kFullyActuated : fw::Mode::kUnderactuated);
   for (int a = 0; a < 3; ++a) m.rmse_m[static_cast<std::size_t>(a)] = std::sqrt(sum_sq[static_cast<std::size_t>(a)] / std::max(1L, n));
   m.post_fault_cart_rmse_m = post_n > 0 ? std::sqrt(post_sq / static_cast<double>(post_n)) : 0.0;
   // t_c: the first instant after which |e| stays below 2 % of |e(0)| until the fault. A run

@@ -15,6 +15,7 @@
 #include <array>
 #include <cstdint>
 
+#include "tdvdc/firmware/fault_monitor.hpp"
 #include "tdvdc/firmware/robot_model.hpp"
 
 namespace tdvdc::hal {
@@ -71,6 +72,12 @@ struct BusFeedback {
   std::uint64_t cycle = 0;  // number of completed cycles of this bus
   double time_s = 0.0;      // bus time at the end of the cycle (simulated or monotonic)
 };
+
+// What the firmware's fault monitor sees of a drive's sample (firmware/ knows no HAL types).
+inline fw::DriveSample toDriveSample(const DriveFeedback& d) noexcept {
+  return {d.position_rad, d.velocity_rad_s, d.torque_Nm, d.torque_valid, statusword::isFault(d.statusword),
+          d.error_code, d.sequence};
+}
 
 enum class CycleStatus : std::uint8_t {
   kOk = 0,
