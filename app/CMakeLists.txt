@@ -8,7 +8,7 @@ target_include_directories(tdvdc_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tdvdc_config PUBLIC firmware sim_hal PRIVATE yaml-cpp tdvdc_warnings)
 
 # The simulated-time runs behind `tdvdc scenario` and `tdvdc tune` (tests use them too).
-add_library(tdvdc_app src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp)
+add_library(tdvdc_app src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/telemetry_log.cpp)
 target_include_directories(tdvdc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tdvdc_app PUBLIC tdvdc_config sim_hal firmware Threads::Threads PRIVATE tdvdc_warnings)
 
@@ -16,8 +16,29 @@ add_executable(tdvdc src/main.cpp src/demo.cpp)
 target_link_libraries(tdvdc PRIVATE tdvdc_app tdvdc_warnings)
 target_compile_definitions(tdvdc PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
 
+# Wake-up latency: the cyclictest harness and the percentile definition our loop shares with it.
+add_library(tdvdc_cyclictest src/cyclictest.cpp)
+target_include_directories(tdvdc_cyclictest PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(tdvdc_cyclictest PRIVATE tdvdc_warnings)
+
 if(TDVDC_BUILD_BENCH)
+  # Orocos KDL: a peer for the inverse-dynamics benchmark and its cross-check test only; nothing
+  # else may link tdvdc_kdl_peer. GLOBAL so that tests/ (which links the peer) sees the target.
+  find_package(PkgConfig)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(OROCOS_KDL IMPORTED_TARGET GLOBAL orocos-kdl>=1.4)
+  endif()
+  if(NOT OROCOS_KDL_FOUND)
+    message(FATAL_ERROR "TDVDC_BUILD_BENCH is ON but Orocos KDL (pkg-config module 'orocos-kdl' >= 1.4) "
+                        "was not found: install the Debian package liborocos-kdl-dev "
+                        "(toolchain/bootstrap.sh does), or configure with -DTDVDC_BUILD_BENCH=OFF")
+  endif()
+  add_library(tdvdc_kdl_peer src/kdl_peer.cpp)
+  target_include_directories(tdvdc_kdl_peer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  # KDL's headers stay inside kdl_peer.cpp; an imported target's include directories are SYSTEM.
+  target_link_libraries(tdvdc_kdl_peer PUBLIC firmware PRIVATE PkgConfig::OROCOS_KDL tdvdc_warnings)
+
   add_executable(tdvdc-bench src/bench.cpp)
-  target_link_libraries(tdvdc-bench PRIVATE tdvdc_app tdvdc_warnings)
+  target_link_libraries(tdvdc-bench PRIVATE tdvdc_app tdvdc_kdl_peer tdvdc_cyclictest tdvdc_warnings)
   target_compile_definitions(tdvdc-bench PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
 endif()

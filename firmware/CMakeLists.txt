@@ -11,6 +11,9 @@ add_library(firmware
   src/flight_recorder.cpp
   src/fault_codes.cpp
   src/mode_machine.cpp
+  src/task_feasibility.cpp
+  src/control_cycle.cpp
+  src/executive.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)

@@ -1,4 +1,10 @@
-# Hardware-abstraction interfaces (drive bus) and, later, the SocketCAN backend.
-add_library(hal INTERFACE)
-target_include_directories(hal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hal INTERFACE firmware)
+# Hardware-abstraction layer: the drive bus interface, the OS behind the executive's ports (clock,
+# real-time set-up, watchdog thread), a simulated clock for tests and, later, the SocketCAN backend.
+add_library(hal STATIC
+  src/posix_clock.cpp
+  src/sim_clock.cpp
+  src/rt_setup.cpp
+  src/watchdog_thread.cpp
+)
+target_include_directories(hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(hal PUBLIC firmware Threads::Threads PRIVATE tdvdc_warnings)

@@ -1,6 +1,6 @@
 // The fault monitor's detectors on the simulated drives: each injected fault kind is confirmed
 // with the right code, joint and latency, and a fault-free run with realistic sensing raises
-// nothing. (Detector d, for silent dead actuators without torque feedback, comes later.)
+// nothing.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -59,6 +59,13 @@ Detection watch(sim::SimOptions o, std::optional<sim::FaultSpec> fault, fw::Moni
     in.ref.qd_rad_s = A * w * std::cos(w * t);
     in.ref.qdd_rad_s2 = -A * w * w * std::sin(w * t);
     ctl.step(in, out);
+    // d's probe rides on the command, and the TDE is told (as fw::ControlCycle does).
+    fw::JointVec probe;
+    monitor.probeTorques(probe);
+    if (!probe.isZero(0.0)) {
+      out.tau_Nm += probe;
+      ctl.setAppliedTorque(out.tau_Nm);
+    }
     fw::MonitorInput mi;
     for (std::size_t j = 0; j < 6; ++j) mi.drive[j] = hal::toDriveSample(fb.drive[j]);
     mi.tau_cmd_Nm = out.tau_Nm;
@@ -106,34 +113,74 @@ TEST(FaultMonitor, DriveReportedDeadActuatorIsDetectedAtOnce) {
 }
 
 TEST(FaultMonitor, SilentDeadActuatorIsCaughtByTheTdeEffectivenessResidualIdealSensing) {
-  // Measured = commanded (the current loop believes it), so a-c see nothing: detector d's case.
-  // Measured so far (ideal sensing): joint 2 in 5 cycles, joint 5 in 7, joint 6 in 322 (the
-  // light wrist's required torque is small, so its TDE estimate runs away slowly).
+  // Measured = commanded (the current loop believes it), so a-c see nothing: detector d's case,
+  // on every joint (the wrists through the probe), within the 200 cycles the issue allows.
   fw::MonitorParams mp;
   mp.actuator_effectiveness = true;
-  for (int joint : {2, 5}) {
+  for (int joint = 1; joint <= 6; ++joint) {
     const auto d = watch(sim::SimOptions::ideal(), fault(sim::FaultKind::kActuatorDeadSilent, joint, kAt), mp, 7000);
     expectDetected(d, fw::FaultCode::kActuatorIneffective, joint, kAt, 200);
   }
-  const auto d6 = watch(sim::SimOptions::ideal(), fault(sim::FaultKind::kActuatorDeadSilent, 6, kAt), mp, 7000);
-  expectDetected(d6, fw::FaultCode::kActuatorIneffective, 6, kAt, 500);
+}
+
+TEST(FaultMonitor, ProbeCatchesATorqueCappedWristWithoutTorqueFeedback) {
+  // 30 % of the torque delivered: the TDE boosts the command until the joint moves as before,
+  // so only the probe's command-boost test (or the response test) can tell.
+  sim::SimOptions o = sim::SimOptions::ideal();
+  o.torque_feedback = false;
+  fw::MonitorParams mp;
+  mp.actuator_effectiveness = true;
+  for (int joint : {5, 6}) {
+    const auto d = watch(o, fault(sim::FaultKind::kTorqueCapped, joint, kAt), mp, 7000);
+    expectDetected(d, fw::FaultCode::kActuatorIneffective, joint, kAt, 200);
+  }
+}
+
+TEST(FaultMonitor, ProbedFrozenEncoderIsBlamedOnTheEncoder) {
+  // A frozen wrist encoder makes the probe response vanish too; the unchanged reading turns it
+  // into kEncoderFrozen (the joint is unobservable: a stop, not a passive joint).
+  fw::MonitorParams mp;
+  mp.actuator_effectiveness = true;
+  for (int joint : {5, 6}) {
+    const auto d = watch(sim::SimOptions::ideal(), fault(sim::FaultKind::kEncoderFrozen, joint, kAt), mp, 7000);
+    expectDetected(d, fw::FaultCode::kEncoderFrozen, joint, kAt, 50);
+  }
+}
+
+TEST(FaultMonitor, ProbeIsOffWithoutDetectorD) {
+  fw::MonitorParams mp;  // actuator_effectiveness off
+  const fw::FaultMonitor m(mp);
+  fw::JointVec p = fw::JointVec::Constant(1.0);
+  m.probeTorques(p);
+  EXPECT_TRUE(p.isZero(0.0));
+  mp.actuator_effectiveness = true;
+  double peak = 0.0;
+  fw::FaultMonitor running(mp);
+  fw::MonitorOutput out;
+  for (int k = 0; k < mp.probe_window_cycles; ++k) {
+    running.probeTorques(p);
+    peak = std::max(peak, p.cwiseAbs().maxCoeff());
+    running.update(fw::MonitorInput{}, out);
+  }
+  EXPECT_NEAR(peak, mp.probe_amplitude_Nm.maxCoeff(), 0.05 * mp.probe_amplitude_Nm.maxCoeff());
 }
 
 // Detector d with realistic sensing and no torque feedback: no false alarm over 2 s fault-free,
-// and the silent dead actuator caught on joints 2, 3, 5 (measured 23, 26, 80 cycles). Joint 6,
-// whose required torque is tiny, is not caught within 0.3 s yet: the gap the next step closes.
+// and the silent dead actuator caught on joints 2, 3, 5. Realistic sensing needs the wrist-only
+// probe at 4 N m (docs/fault_monitor.md: the heavy joints' response drowns in encoder noise).
 TEST(FaultMonitor, DetectorDRealisticSensingNoFalseAlarmAndLoadedJoints) {
   sim::SimOptions o = sim::SimOptions::realistic();
   o.disturbance = sim::Disturbance::kPaperEq33;
   o.torque_feedback = false;
   fw::MonitorParams mp;
   mp.actuator_effectiveness = true;
+  mp.probe_amplitude_Nm << 0.0, 0.0, 0.0, 4.0, 4.0, 4.0;
   mp.torque_feedback_delay_cycles = o.transport_delay_cycles;
   const auto clean = watch(o, std::nullopt, mp, 20000);
   EXPECT_FALSE(clean.first.has_value()) << (clean.first ? fw::faultName(clean.first->code) : "") << " on joint "
                                         << (clean.first ? clean.first->joint + 1 : 0) << " at cycle "
                                         << (clean.first ? clean.first->cycle : 0);
-  for (int joint : {2, 3, 5}) {
+  for (int joint : {2, 3, 5, 6}) {
     const auto d = watch(o, fault(sim::FaultKind::kActuatorDeadSilent, joint, kAt), mp, 8000);
     expectDetected(d, fw::FaultCode::kActuatorIneffective, joint, kAt, 200);
   }

@@ -262,10 +262,14 @@ TEST(ModeMachine, SafeStopCodesStopFromFullyActuated) {
     EXPECT_TRUE(d.mode_changed);
     EXPECT_EQ(d.passive, fw::kNoJoints);
     EXPECT_EQ(d.newly_passive, fw::kNoJoints);
-    EXPECT_EQ(d.enable, kAll);  // the active joints brake under control
+    // The observable active joints brake under control; a joint whose feedback is lost is
+    // disabled and held by its brake.
+    const fw::JointMask lost = fw::makesUnobservable(c) ? bit(2) : fw::kNoJoints;
+    EXPECT_EQ(d.enable, kAll & ~lost);
+    EXPECT_EQ(d.brake, lost);
     EXPECT_EQ(d.cause, c);
     EXPECT_EQ(d.cause_joint, 2);
-    EXPECT_EQ(d.unobservable, fw::makesUnobservable(c) ? bit(2) : fw::kNoJoints);
+    EXPECT_EQ(d.unobservable, lost);
   }
 }
 
@@ -278,7 +282,9 @@ TEST(ModeMachine, SafeStopCodesStopFromUnderactuated) {
     EXPECT_EQ(d.mode, Mode::kSafeStop);
     EXPECT_TRUE(d.safe_stop_started);
     EXPECT_EQ(d.passive, bit(4));
-    EXPECT_EQ(d.enable, kAll & ~bit(4));
+    const fw::JointMask lost = fw::makesUnobservable(c) ? bit(1) : fw::kNoJoints;
+    EXPECT_EQ(d.enable, kAll & ~bit(4) & ~lost);
+    EXPECT_EQ(d.brake, bit(4) | lost);  // the free passive joint is braked once stopping
     EXPECT_EQ(d.cause, c);
   }
 }
@@ -461,7 +467,8 @@ TEST(ModeMachine, NoAutomaticReturnFromLatched) {
     const ModeDecision d = cycle(m);  // healthy, feasible, at rest: still latched
     ASSERT_EQ(d.mode, Mode::kLatched);
     ASSERT_EQ(d.passive, bit(5));
-    ASSERT_EQ(d.enable, kAll & ~bit(5));
+    ASSERT_EQ(d.enable, fw::kNoJoints);  // latched: every drive off, every brake on
+    ASSERT_EQ(d.brake, kAll);
     ASSERT_EQ(d.newly_enabled, fw::kNoJoints);
   }
   // New faults are recorded but nothing leaves the latch.
@@ -804,6 +811,50 @@ TEST(ModeParams, MessageNamesTheValue) {
   } catch (const std::invalid_argument& e) {
     EXPECT_THAT(e.what(), HasSubstr("max_passive = 7"));
     EXPECT_THAT(e.what(), HasSubstr("[0, 5]"));
+  }
+}
+
+// ---- per-joint policy, feasibility check, brakes ------------------------------------------------
+
+TEST(ModeMachine, PerJointPolicyStopsOnAChosenJoint) {
+  fw::ModeParams p = params();
+  p.on_actuator_fault[1] = fw::ActuatorFaultPolicy::kSafeStop;  // a dead shoulder never goes passive
+  ModeMachine m(p);
+  const ModeDecision d = cycle(m, FaultCode::kDriveReportedFault, 1);
+  EXPECT_EQ(d.mode, Mode::kSafeStop);
+  EXPECT_EQ(d.newly_passive, bit(1));  // zero torque there in this cycle
+  EXPECT_EQ(d.brake, bit(1));          // and its brake on
+  EXPECT_EQ(d.cause, FaultCode::kDriveReportedFault);
+  ModeMachine other(p);
+  EXPECT_EQ(cycle(other, FaultCode::kDriveReportedFault, 4).mode, Mode::kUnderactuated);  // other joints unchanged
+}
+
+TEST(ModeMachine, FeasibilityIsAskedForTheCandidatePassiveSet) {
+  struct OnlyWrist final : fw::FeasibilityCheck {
+    mutable fw::JointMask asked = 0xFF;
+    [[nodiscard]] bool feasible(fw::JointMask passive) const noexcept override {
+      asked = passive;
+      return (passive & ~bit(4) & ~bit(5)) == 0;  // only wrist joints may go passive
+    }
+  };
+  const OnlyWrist check;
+  {
+    ModeMachine m(params());
+    const FaultEvent e{FaultCode::kDriveReportedFault, 4, 0};
+    const ModeDecision d = m.onCycle(&e, 1, &check, JointVec::Zero());
+    EXPECT_EQ(check.asked, bit(4));
+    EXPECT_EQ(d.mode, Mode::kUnderactuated);
+    EXPECT_EQ(d.brake, fw::kNoJoints);  // the passive joint stays free
+  }
+  {
+    ModeMachine m(params());
+    const FaultEvent e{FaultCode::kActuatorIneffective, 1, 0};
+    const ModeDecision d = m.onCycle(&e, 1, &check, JointVec::Zero());
+    EXPECT_EQ(check.asked, bit(1));
+    EXPECT_EQ(d.mode, Mode::kSafeStop);
+    EXPECT_EQ(d.cause, FaultCode::kTaskInfeasible);
+    EXPECT_EQ(d.cause_joint, 1);
+    EXPECT_EQ(d.brake, bit(1));
   }
 }
 

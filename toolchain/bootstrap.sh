@@ -10,6 +10,8 @@ packages=(
   libyaml-cpp-dev                   # model / scenario files (docs/model_format.md says why)
   libgtest-dev libgmock-dev         # tests
   libbenchmark-dev                  # tdvdc-bench
+  liborocos-kdl-dev                 # tdvdc-bench: Orocos KDL, the inverse-dynamics peer
+  rt-tests                          # tdvdc-bench: cyclictest, the wake-up latency reference
   gnuplot-nox                       # the main job's figures (pngcairo)
 )
 

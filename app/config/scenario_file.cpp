@@ -51,7 +51,7 @@ void readPlant(const YamlField& plant, sim::SimOptions& o) {
   requireKeys(plant, {"preset", "integrator", "substeps", "encoder_counts_per_rev", "encoder_noise_counts",
                       "velocity_from_encoder", "torque_feedback", "noise_seed", "torque_quantum_Nm",
                       "transport_delay_cycles", "joint_friction", "friction_smoothing_rad_s",
-                      "drive_silent_timeout_cycles", "payload"});
+                      "drive_silent_timeout_cycles", "brake_engage_delay_s", "brake_torque_fraction", "payload"});
   const std::string preset = readChoice(requireKey(plant, "preset"), {"ideal", "realistic"});
   const double period = o.period_s;
   o = preset == "ideal" ? sim::SimOptions::ideal() : sim::SimOptions::realistic();
@@ -73,6 +73,8 @@ void readPlant(const YamlField& plant, sim::SimOptions& o) {
   if (auto f = optionalKey(plant, "joint_friction")) o.joint_friction = readBool(*f);
   if (auto f = optionalKey(plant, "friction_smoothing_rad_s")) o.friction_smoothing_rad_s = readDouble(*f, NumberRange::positive());
   if (auto f = optionalKey(plant, "drive_silent_timeout_cycles")) o.drive_silent_timeout_cycles = readInt(*f, 0, 1000000);
+  if (auto f = optionalKey(plant, "brake_engage_delay_s")) o.brake_engage_delay_s = readDouble(*f, NumberRange::closed(0, 0.024));
+  if (auto f = optionalKey(plant, "brake_torque_fraction")) o.brake_torque_fraction = readDouble(*f, NumberRange::closed(0.05, 10));
   if (auto f = optionalKey(plant, "payload")) {
     requireKeys(*f, {"mass_kg", "com_m", "inertia_kgm2"});
     o.payload.mass_kg = readDouble(requireKey(*f, "mass_kg"), NumberRange::closed(0, 100));

@@ -10,6 +10,9 @@
 
 #include "tdvdc/firmware/baselines.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/fault_monitor.hpp"
+#include "tdvdc/firmware/mode_machine.hpp"
+#include "tdvdc/firmware/task_feasibility.hpp"
 #include "tdvdc/firmware/robot_model.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/firmware/trajectory.hpp"
@@ -52,6 +55,11 @@ struct Scenario {
   // paper's assumption) or "monitor" (the fault monitor detects it and the mode machine reacts).
   std::string fault_handling = "known_instant";
   bool detector_d = false;  // the monitor's TDE effectiveness detector (set by `tdvdc fault-matrix`)
+  // fault_handling monitor: the detectors' thresholds, the reactions and the feasibility test
+  // (sections fault_monitor, reactions, feasibility; period_s is the scenario's).
+  fw::MonitorParams monitor;
+  fw::ModeParams modes;
+  fw::FeasibilityParams feasibility;
   ControllerSet controllers;
 };
 

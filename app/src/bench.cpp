@@ -2,11 +2,14 @@
 // this machine (never asserted by a test: the VM is noisy and not real-time).
 //   plant: simulated-drive cycles (plant included) per wall second, as a real-time factor,
 //          median of --runs runs of --sim-seconds simulated seconds each.
-//   inverse dynamics: our RNEA vs MuJoCo's mj_inverse on the same UR10.
+//   inverse dynamics: our RNEA vs MuJoCo's mj_inverse and Orocos KDL's ChainIdSolver_RNE on the
+//          same UR10.
 //   control step: one TD-VDC step with the Cartesian task and IK, fully and underactuated.
+//   wake-up latency: cyclictest at the loop's period and priority (what the OS gives).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,6 +17,8 @@
 #include "cli.hpp"
 #include "config/model_file.hpp"
 #include "config/scenario_file.hpp"
+#include "cyclictest.hpp"
+#include "kdl_peer.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/firmware/chain.hpp"
@@ -137,12 +142,25 @@ StepTiming timeControlSteps(const config::Scenario& s, int cycles) {
   return out;
 }
 
+// The real-time loop's period and SCHED_FIFO priority: cyclictest runs at these, and so must our
+// own loop's wake-up latency measurement when it lands next to it.
+constexpr int kLoopPeriod_us = 100;
+constexpr int kLoopPriority = 80;
+
+std::string json(const std::optional<bench::LatencyStats>& s) {
+  if (!s) return "null";  // skipped or failed: no number rather than a made-up one
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "{\"p50\": %.1f, \"p99\": %.1f, \"max\": %.1f}", s->p50_us, s->p99_us, s->max_us);
+  return buf;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
     const app::Options opt(std::vector<std::string>(argv + 1, argv + argc),
-                           {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles"}, {"--json"});
+                           {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles", "--cyclictest-seconds"},
+                           {"--json", "--no-cyclictest"});
     const int runs = static_cast<int>(opt.getDouble("--runs", 5, 1, 1000));
     const double sim_seconds = opt.getDouble("--sim-seconds", 2.0, 0.01, 3600);
     const std::string data = TDVDC_DATA_DIR;
@@ -150,6 +168,7 @@ int main(int argc, char** argv) {
         config::loadRobotModel(opt.get("--plant-model", data + "/models/ur10_cb3.yaml"));
     const config::Scenario scenario = config::loadScenario(opt.get("--scenario", data + "/scenarios/paper_ur10_j5.yaml"));
     const int cycles = static_cast<int>(opt.getDouble("--cycles", 20000, 1000, 1e7));
+    const double cyclictest_seconds = opt.getDouble("--cyclictest-seconds", 10.0, 0.01, 3600);
     const StepTiming steps = timeControlSteps(scenario, cycles);
     const Stats under = stats(steps.under_us), full = stats(steps.full_us);
     if (!opt.has("--json")) {
@@ -177,9 +196,10 @@ int main(int argc, char** argv) {
       }
     }
 
-    // Inverse dynamics, ours vs MuJoCo's, at the same random states.
+    // Inverse dynamics, ours vs MuJoCo's vs KDL's, at the same random states.
     const fw::Chain chain = fw::makeChain(plant_model);
     const sim::MujocoPlant plant(plant_model, sim::MjcfOptions{});
+    bench::KdlInverseDynamics kdl(plant_model);
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> u(-3.0, 3.0);
     constexpr int kStates = 256, kReps = 200;
@@ -212,19 +232,50 @@ int main(int argc, char** argv) {
     const auto mj = timeIt([&](const auto& a, const auto& b, const auto& c, auto& t) {
       plant.inverseDynamics(a, b, c, t);
     });
+    const auto kd = timeIt([&](const auto& a, const auto& b, const auto& c, auto& t) {
+      kdl.inverseDynamics(a, b, c, t);
+    });
+    if (!opt.has("--json")) {
+      auto line = [](const char* name, const std::vector<double>& v) {
+        std::printf("  %-30s median %.3f p99 %.3f max %.3f\n", name, median(v), percentile(v, 0.99),
+                    *std::max_element(v.begin(), v.end()));
+      };
+      std::printf("inverse dynamics [us per call], %d states x %d repetitions:\n", kStates, kReps);
+      line("ours (RNEA)", ours);
+      line("MuJoCo mj_inverse", mj);
+      line("Orocos KDL ChainIdSolver_RNE", kd);
+      std::printf("  ratios of medians: ours/MuJoCo %.2f, ours/KDL %.2f; TD-VDC step / our RNEA: underactuated %.1f,"
+                  " fully actuated %.1f\n",
+                  median(ours) / median(mj), median(ours) / median(kd), under.median / median(ours),
+                  full.median / median(ours));
+    }
+
+    // Wake-up latency: what the OS gives a SCHED_FIFO thread at the loop's period. Our own loop's
+    // figure ("ours", same bench::LatencyStats via bench::latencyFromSamples) goes next to it.
+    std::optional<bench::LatencyStats> cyclictest;
+    std::string cyclictest_error;
+    const bool run_cyclictest = !opt.has("--no-cyclictest");
+    if (run_cyclictest) {
+      cyclictest = bench::runCyclictest(cyclictest_seconds, kLoopPeriod_us, kLoopPriority, &cyclictest_error);
+      if (!cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency: %s\n", cyclictest_error.c_str());
+    }
     if (opt.has("--json")) {
       std::printf("{\"control_step_us\": %s, \"control_step_fully_actuated_us\": %s, "
                   "\"plant_realtime_factor\": {\"ideal\": %.3f, \"realistic\": %.3f}, "
-                  "\"peers_inverse_dynamics_us\": {\"ours\": %.4f, \"mujoco\": %.4f}}\n",
-                  json(under).c_str(), json(full).c_str(), rtf_median[0], rtf_median[1], median(ours), median(mj));
-    } else {
-      std::printf("inverse dynamics [us per call]: ours median %.3f p99 %.3f max %.3f; MuJoCo mj_inverse"
-                  " median %.3f p99 %.3f max %.3f; ratio ours/MuJoCo %.2f\n",
-                  median(ours), percentile(ours, 0.99), *std::max_element(ours.begin(), ours.end()),
-                  median(mj), percentile(mj, 0.99), *std::max_element(mj.begin(), mj.end()),
-                  median(ours) / median(mj));
+                  "\"peers_inverse_dynamics_us\": {\"ours\": %.4f, \"mujoco\": %.4f, \"kdl\": %.4f}, "
+                  "\"wakeup_latency_us\": {\"cyclictest\": %s}}\n",
+                  json(under).c_str(), json(full).c_str(), rtf_median[0], rtf_median[1], median(ours), median(mj),
+                  median(kd), json(cyclictest).c_str());
+    } else if (cyclictest) {
+      std::printf("wake-up latency [us], cyclictest, SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f p99 %.0f"
+                  " max %.0f\n",
+                  kLoopPriority, kLoopPeriod_us, cyclictest->samples, cyclictest->p50_us, cyclictest->p99_us,
+                  cyclictest->max_us);
+    } else if (!run_cyclictest) {
+      std::printf("wake-up latency: skipped (--no-cyclictest)\n");
     }
-    return 0;
+    // Asked for and not measured is a failure (the other figures are printed all the same).
+    return run_cyclictest && !cyclictest ? 1 : 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tdvdc-bench: %s\n", e.what());
     return 1;

@@ -94,8 +94,8 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
   int n_faults = 0, detected = 0, false_detections = 0, lost = 0;
-  std::printf("%5s %-24s %6s %7s %8s %8s %-26s %-13s %-9s %11s %11s\n", "joint", "kind", "torque", "t_f [s]", "detected",
-              "latency", "code", "reaction", "outcome", "post [mm]", "max [mm]");
+  std::printf("%5s %-24s %6s %7s %8s %8s %-26s %-13s %-9s %11s %11s %9s %-16s\n", "joint", "kind", "torque", "t_f [s]",
+              "detected", "latency", "code", "reaction", "outcome", "post [mm]", "max [mm]", "stop [s]", "infeasible");
   f << "{\"scenario\": \"" << base.name << "\", \"cases\": [";
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const Case& c = cases[i];
@@ -105,10 +105,13 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
     const long latency = det && is_fault ? std::lround((m.detected_at_s - c.t_fault_s) / base.period_s) : -1;
     const std::string reaction = reactionOf(m);
     std::string outcome;
+    // A stop counts when the arm is at rest within the 500 ms UR promises for its own stops
+    // (measured from the cycle the stop began; braking starts in that cycle).
+    const double stop_time_s = m.stop_started_at_s >= 0.0 && m.stopped_at_s >= 0.0 ? m.stopped_at_s - m.stop_started_at_s : -1.0;
     if (!c.error.empty() || !m.finite) {
       outcome = "lost";
     } else if (reaction == "safe_stop") {
-      outcome = "stopped";
+      outcome = stop_time_s >= 0.0 && stop_time_s <= 0.5 + 1e-9 ? "stopped" : "lost";
     } else {
       outcome = m.post_fault_cart_max_m <= o.envelope_m || !is_fault ? "tracking" : "lost";
     }
@@ -120,15 +123,18 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
     }
     if (outcome == "lost") ++lost;
     const char* kind = is_fault ? sim::toString(c.kind) : "none";
-    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %-13s %-9s %11.4f %11.4f\n", c.joint, kind, c.torque_feedback ? "yes" : "no",
-                c.t_fault_s, det ? "yes" : "no", latency, m.detected_code.c_str(), reaction.c_str(), outcome.c_str(),
-                1e3 * m.post_fault_cart_rmse_m, 1e3 * m.post_fault_cart_max_m);
+    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %-13s %-9s %11.4f %11.4f %9.3f %-16s\n", c.joint, kind,
+                c.torque_feedback ? "yes" : "no", c.t_fault_s, det ? "yes" : "no", latency, m.detected_code.c_str(),
+                reaction.c_str(), outcome.c_str(), 1e3 * m.post_fault_cart_rmse_m, 1e3 * m.post_fault_cart_max_m, stop_time_s,
+                m.infeasible_reason.c_str());
     f << (i ? "," : "") << "\n  {\"joint\": " << c.joint << ", \"kind\": \"" << kind << "\", \"torque_feedback\": "
       << (c.torque_feedback ? "true" : "false") << ", \"t_fault_s\": " << c.t_fault_s << ", \"detected\": "
       << (det ? "true" : "false") << ", \"detector\": \"" << (det ? detectorOf(m.detected_code) : "-")
       << "\", \"detection_latency_cycles\": " << latency << ", \"fault_code\": \"" << m.detected_code
       << "\", \"reaction\": \"" << reaction << "\", \"outcome\": \"" << outcome << "\", \"post_fault_cart_rmse_m\": "
-      << m.post_fault_cart_rmse_m << ", \"max_cart_err_m\": " << m.post_fault_cart_max_m << "}";
+      << m.post_fault_cart_rmse_m << ", \"max_cart_err_m\": " << m.post_fault_cart_max_m << ", \"stop_cause\": \""
+      << m.stop_cause << "\", \"infeasible_reason\": \"" << m.infeasible_reason << "\", \"stop_time_s\": " << stop_time_s
+      << ", \"drift_after_stop_m\": " << m.max_drift_after_stop_m << "}";
   }
   f << "\n], \"summary\": {\"cases\": " << cases.size() << ", \"faults\": " << n_faults << ", \"detected\": " << detected
     << ", \"false_detections\": " << false_detections << ", \"lost\": " << lost << "}}\n";

@@ -3,6 +3,7 @@
 //          the TD-VDC controller lands)
 //   scenario  run every controller a scenario lists in simulated time: the main job
 //   mjcf   print the MuJoCo model generated from a model file
+//   log2csv  convert a binary telemetry log (tdlog) to CSV
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -21,6 +22,7 @@
 #include "faults_doc.hpp"
 #include "report.hpp"
 #include "runner.hpp"
+#include "telemetry_log.hpp"
 #include "tune.hpp"
 #include "tdvdc/sim_hal/mjcf.hpp"
 
@@ -42,6 +44,7 @@ constexpr const char* kUsage =
     "       the gain sweep behind the scenario gains (docs/tuning.md)\n"
     "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
     "  faults [--markdown]  print the fault-code table (docs/faults.md) as markdown\n"
+    "  log2csv IN.tdlog OUT.csv  convert a binary telemetry log to CSV (docs/telemetry.md)\n"
     "  help               this text\n";
 
 const std::string kDataDir = TDVDC_DATA_DIR;
@@ -175,6 +178,12 @@ int run(const std::vector<std::string>& args) {
     const tdvdc::app::Options opt(rest, {}, {"--markdown"});
     std::fputs(tdvdc::app::faultsMarkdown().c_str(), stdout);
     return 0;
+  }
+  if (command == "log2csv") {
+    if (rest.size() != 2 || rest[0].rfind("--", 0) == 0 || rest[1].rfind("--", 0) == 0) {
+      throw tdvdc::app::UsageError("log2csv needs an input .tdlog file and an output .csv file");
+    }
+    return tdvdc::app::convertTdlogToCsv(rest[0], rest[1]);
   }
   throw tdvdc::app::UsageError("unknown command '" + command + "'\n" + kUsage);
 }

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/control_cycle.hpp"
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/fault_monitor.hpp"
 #include "tdvdc/firmware/filters.hpp"
@@ -47,7 +48,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
 
   // known_instant: the controller learns of a dead actuator at the instant it dies (control.md
   // §13.5; other fault kinds are not acted on). monitor: the fault monitor detects, the mode
-  // machine reacts (underactuated, or a safe stop).
+  // machine reacts (underactuated, or a safe stop) after the feasibility check.
   const bool use_monitor = s.fault_handling == "monitor";
   std::vector<std::pair<long, int>> switches;  // (cycle, joint index), known_instant only
   for (const sim::FaultSpec& f : s.sim.faults) {
@@ -56,116 +57,87 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     if (!use_monitor) switches.emplace_back(c, f.joint - 1);
     if (m.fault_time_s < 0.0 || static_cast<double>(c) * T < m.fault_time_s) m.fault_time_s = static_cast<double>(c) * T;
   }
-  fw::MonitorParams monitor_params;
-  monitor_params.period_s = T;
-  monitor_params.torque_feedback_delay_cycles = s.sim.transport_delay_cycles;
-  monitor_params.actuator_effectiveness = s.detector_d;
-  fw::FaultMonitor monitor(monitor_params);
-  fw::ModeParams mode_params;
-  mode_params.period_s = T;
-  fw::ModeMachine modes(mode_params);
-  auto* tdvdc = dynamic_cast<fw::TdVdcController*>(ctl.get());  // its TDE feeds detector d
-  bool stopping = false;
-  fw::JointVec q_stop = fw::JointVec::Zero(), qd_stop = fw::JointVec::Zero();
-  fw::MonitorOutput monitor_out;
+  std::unique_ptr<fw::FaultMonitor> monitor;
+  std::unique_ptr<fw::ModeMachine> modes;
+  std::unique_ptr<fw::TaskFeasibility> feasibility;
+  if (use_monitor) {
+    fw::MonitorParams monitor_params = s.monitor;
+    monitor_params.period_s = T;
+    monitor_params.torque_feedback_delay_cycles = s.sim.transport_delay_cycles;
+    monitor_params.actuator_effectiveness = monitor_params.actuator_effectiveness || s.detector_d;
+    monitor = std::make_unique<fw::FaultMonitor>(monitor_params);
+    fw::ModeParams mode_params = s.modes;
+    mode_params.period_s = T;
+    modes = std::make_unique<fw::ModeMachine>(mode_params);
+    feasibility = std::make_unique<fw::TaskFeasibility>(s.nominal_model, task, s.duration_s, s.feasibility);
+  }
+  fw::ControlCycleParams cycle_params;
+  cycle_params.period_s = T;
+  cycle_params.velocity_filter_hz = s.velocity_filter_hz;
+  fw::ControlCycle cycle(*ctl, task, monitor.get(), modes.get(), feasibility.get(), nullptr, cycle_params);
   const long fault_cycle = m.fault_time_s < 0.0 ? steps : static_cast<long>(std::llround(m.fault_time_s / T));
 
   const fw::JointVec q0 = task.startJoints() + s.initial_offset_rad;
   hal::BusFeedback fb;
   drives.reset(q0, fw::JointVec::Zero(), fb);
-  ctl->reset(q0, fw::JointVec::Zero(), fw::JointVec::Zero());
+  fw::DriveSamples samples;
+  for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
+  cycle.reset(samples);
 
   std::vector<double> cart_err_norm(static_cast<std::size_t>(steps), 0.0);
   std::vector<double> active_err(static_cast<std::size_t>(steps), 0.0);
+  std::vector<double> max_speed(static_cast<std::size_t>(steps), 0.0);  // max_j |qd_true,j| after the cycle
   std::array<double, 3> sum_sq{};
   double post_sq = 0.0;
   long post_n = 0;
   fw::JointVec q_at_fault = fw::JointVec::Zero();  // each joint's position when it became passive
   fw::JointMask passive = fw::kNoJoints;
-  fw::JointReference ref;
-  fw::ControlOutput out;
+  fw::CycleCommands commands;
   hal::BusCommands cmd;
+  long stop_cycle = -1;
+  fw::Vec3 p_at_stop = fw::Vec3::Zero();
   const std::size_t rows = static_cast<std::size_t>(steps / record_every + 1);
   RunSeries& ser = result.series;
   ser.t_s.reserve(rows);
-  const double alpha_v = fw::lowPassGain(s.velocity_filter_hz, T);
-  fw::JointVec qd = fw::JointVec::Zero();  // (filtered) measured velocity
   long k = 0;
   for (; k < steps; ++k) {
     const double t = static_cast<double>(k) * T;
-    fw::JointVec q;
-    for (int j = 0; j < fw::kNumJoints; ++j) {
-      q[j] = fb.drive[static_cast<std::size_t>(j)].position_rad;
-      const double v = fb.drive[static_cast<std::size_t>(j)].velocity_rad_s;
-      qd[j] = k == 0 ? v : qd[j] + alpha_v * (v - qd[j]);
-    }
+    for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
     for (const auto& [c, joint] : switches) {
-      if (c == k) {
-        passive = static_cast<fw::JointMask>(passive | (1u << joint));
-        ctl->setPassive(passive, q, qd);
-        q_at_fault[joint] = drives.plant().position()[joint];
-      }
+      if (c == k) cycle.forcePassive(static_cast<fw::JointMask>(1u << joint));
     }
-    task.update(t, passive, q, qd, ref);
-    if (stopping) modes.safeStopReference(q_stop, qd_stop, modes.timeSinceStop_s(), ref);
-    fw::ControlInput in;
-    in.q_rad = q;
-    in.qd_rad_s = qd;
-    in.ref = ref;
-    in.dt_s = T;
-    ctl->step(in, out);
-    fw::JointMask enabled = static_cast<fw::JointMask>(~passive & 0x3F);
+    cycle.step(samples, t, T, commands);
+    const fw::JointReference& ref = cycle.reference();
+    const fw::ControlOutput& out = cycle.controlOutput();
+    const fw::JointMask newly = static_cast<fw::JointMask>(cycle.passive() & ~passive);
+    passive = cycle.passive();
+    for (int j = 0; j < 6; ++j) {
+      if (fw::inMask(newly, j)) q_at_fault[j] = drives.plant().position()[j];
+    }
     if (use_monitor) {
-      fw::MonitorInput mi;
-      for (std::size_t j = 0; j < 6; ++j) mi.drive[j] = hal::toDriveSample(fb.drive[j]);
-      mi.tau_cmd_Nm = out.tau_Nm;
-      mi.qd_ref_rad_s = ref.qd_rad_s;
-      mi.passive = passive;
-      if (tdvdc != nullptr) {
-        mi.tde_estimate_Nm = tdvdc->tdeEstimate_Nm();
-        mi.tde_valid = true;
-      }
-      monitor.update(mi, monitor_out);
-      if (monitor_out.count > 0 && m.detected_at_s < 0.0) {
+      const fw::FaultEvent& first = cycle.firstFault();
+      if (first.code != fw::FaultCode::kNone && m.detected_at_s < 0.0) {
         m.detected_at_s = t;
-        m.detected_code = fw::faultName(monitor_out.events[0].code);
-        m.detected_joint = monitor_out.events[0].joint + 1;
+        m.detected_code = fw::faultName(first.code);
+        m.detected_joint = first.joint + 1;
       }
-      const fw::ModeDecision dec = modes.onCycle(monitor_out, true, qd);
-      if (dec.newly_passive != fw::kNoJoints) {
-        // In the same cycle: zero torque and disable at the dead drives, underactuated control.
-        passive = dec.passive;
-        ctl->setPassive(passive, q, qd);
-        if (tdvdc != nullptr) {
-          // The dead actuators delivered nothing since they died.
-          fw::JointVec applied = out.tau_Nm;
-          for (int j = 0; j < 6; ++j) {
-            if (fw::inMask(passive, j)) applied[j] = 0.0;
-          }
-          tdvdc->setAppliedTorque(applied);
-        }
-        for (int j = 0; j < 6; ++j) {
-          if (fw::inMask(passive, j)) out.tau_Nm[j] = 0.0;
-        }
-        for (int j = 0; j < 6; ++j) {
-          if (fw::inMask(dec.newly_passive, j)) q_at_fault[j] = drives.plant().position()[j];
-        }
+      m.final_mode = fw::modeName(cycle.mode());
+      if (cycle.decision().safe_stop_started) {
+        stop_cycle = k;
+        m.stop_started_at_s = t;
+        m.stop_cause = fw::faultName(cycle.decision().cause);
+        if (cycle.decision().cause == fw::FaultCode::kTaskInfeasible) m.infeasible_reason = fw::reasonName(cycle.infeasibleReason());
       }
-      if (dec.safe_stop_started) {
-        stopping = true;
-        q_stop = q;
-        qd_stop = qd;
-      }
-      enabled = dec.enable;
-      m.final_mode = fw::modeName(dec.mode);
     }
 
     // Ground truth at time t (before this period is integrated).
     const fw::JointVec q_true = drives.plant().position();
     const fw::Vec3 p_true = fw::flangePose(plant_chain, q_true).translation();
+    if (k == stop_cycle) p_at_stop = p_true;
     const fw::Vec3 e_cart = task.desired().p_W_m - p_true;
     for (int a = 0; a < 3; ++a) sum_sq[static_cast<std::size_t>(a)] += e_cart[a] * e_cart[a];
     cart_err_norm[static_cast<std::size_t>(k)] = e_cart.norm();
+    if (stop_cycle >= 0) m.max_drift_after_stop_m = std::max(m.max_drift_after_stop_m, (p_true - p_at_stop).norm());
     double worst = 0.0;
     for (int j = 0; j < fw::kNumJoints; ++j) {
       if (fw::inMask(passive, j)) {
@@ -174,10 +146,11 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
         worst = std::max(worst, std::abs(ref.q_rad[j] - q_true[j]));
       }
       m.peak_torque_Nm[static_cast<std::size_t>(j)] =
-          std::max(m.peak_torque_Nm[static_cast<std::size_t>(j)], std::abs(out.tau_Nm[j]));
+          std::max(m.peak_torque_Nm[static_cast<std::size_t>(j)], std::abs(commands.tau_Nm[j]));
     }
     active_err[static_cast<std::size_t>(k)] = worst;
-    if (k >= fault_cycle) {
+    if (k >= fault_cycle && stop_cycle < 0) {
+      // Tracking after the fault (a stopped arm is judged by its stop, not against the path).
       m.max_active_err_after_fault_rad = std::max(m.max_active_err_after_fault_rad, worst);
       post_sq += e_cart.squaredNorm();
       ++post_n;
@@ -196,7 +169,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
         const double q_ref = fw::inMask(passive, j) ? task.nominal().q_rad[j] : ref.q_rad[j];
         e[static_cast<std::size_t>(j)] = q_ref - q_true[j];
         qa[static_cast<std::size_t>(j)] = q_true[j];
-        tau[static_cast<std::size_t>(j)] = out.tau_Nm[j];
+        tau[static_cast<std::size_t>(j)] = commands.tau_Nm[j];
       }
       ser.joint_err_rad.push_back(e);
       ser.q_rad.push_back(qa);
@@ -205,13 +178,17 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     }
 
     for (int j = 0; j < fw::kNumJoints; ++j) {
-      cmd.drive[static_cast<std::size_t>(j)] = {out.tau_Nm[j], fw::inMask(enabled, j), false};
+      cmd.drive[static_cast<std::size_t>(j)] = {commands.tau_Nm[j], fw::inMask(commands.enable, j), false,
+                                                fw::inMask(commands.brake, j)};
     }
     drives.cycle(cmd, fb);
     // Diverged: the state blew up, or a joint runs away at more than 5x its speed limit (a real
-    // arm would have tripped its protective stop long before), or the flange is 1 m off.
-    bool runaway = e_cart.norm() > 1.0;
+    // arm would have tripped its protective stop long before), or the flange is 1 m off its
+    // path (off its stop position once stopping).
+    const double off_m = stop_cycle >= 0 ? m.max_drift_after_stop_m : e_cart.norm();
+    bool runaway = off_m > 1.0;
     const fw::JointVec qd_true = drives.plant().velocity();
+    max_speed[static_cast<std::size_t>(k)] = qd_true.cwiseAbs().maxCoeff();
     for (int j = 0; j < fw::kNumJoints; ++j) {
       runaway = runaway || std::abs(qd_true[j]) > 5.0 * s.plant_model.limits[static_cast<std::size_t>(j)].velocity_max_rad_s;
     }
@@ -242,6 +219,14 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   const long tc_cycle = m.converged ? last_above + 1 : 0;
   for (long i = tc_cycle; i < n; ++i) {
     m.max_active_err_after_tc_rad = std::max(m.max_active_err_after_tc_rad, active_err[static_cast<std::size_t>(i)]);
+  }
+  // The arm is at rest from the first cycle after which every joint stays slower than
+  // kRestSpeed until the end of the run.
+  if (stop_cycle >= 0 && m.finite) {
+    constexpr double kRestSpeed_rad_s = 0.01;
+    long rest = n;
+    for (long i = n - 1; i >= stop_cycle && max_speed[static_cast<std::size_t>(i)] < kRestSpeed_rad_s; --i) rest = i;
+    if (rest < n) m.stopped_at_s = static_cast<double>(rest + 1) * T;
   }
   m.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return result;

@@ -33,6 +33,13 @@ struct RunMetrics {
   std::string detected_code = "none";
   int detected_joint = 0;              // 1-based, 0 = none
   std::string final_mode = "fully_actuated";
+  // Safe stop (monitor only): when it began, why, when the arm was at rest (every joint slower
+  // than 0.01 rad/s from then to the end; < 0: never), and how far the flange moved after it began.
+  double stop_started_at_s = -1.0;
+  std::string stop_cause = "none";
+  std::string infeasible_reason = "none";  // for stop_cause task_infeasible: which test failed
+  double stopped_at_s = -1.0;
+  double max_drift_after_stop_m = 0.0;
 };
 
 // Decimated time series (every `record_every` cycles).

@@ -18,6 +18,9 @@ void require(bool ok, const char* key, double v, const char* allowed) {
   }
 }
 
+constexpr int kMaxProbeWindowCycles = 512;
+constexpr double kTwoPi = 6.283185307179586;
+
 int codeIndex(FaultCode code) noexcept {
   int i = 0;
   for (FaultCode c : kAllFaultCodes) {
@@ -54,7 +57,22 @@ void validate(const MonitorParams& p) {
           p.effectiveness_filter_hz, "0 (off) or a cut-off below the Nyquist frequency 0.5 / period_s");
   require(p.effectiveness_cycles >= 1, "effectiveness_cycles", p.effectiveness_cycles, "a confirmation count >= 1");
   require(p.warmup_cycles >= 0, "warmup_cycles", p.warmup_cycles, "a count >= 0");
-  require(p.frozen_cycles >= 2, "frozen_cycles", p.frozen_cycles, "a count >= 2");
+  for (int j = 0; j < kNumJoints; ++j) {
+    require(p.frozen_cycles[static_cast<std::size_t>(j)] >= 2, "frozen_cycles", p.frozen_cycles[static_cast<std::size_t>(j)],
+            "a count >= 2 per joint");
+  }
+  require(p.frozen_confirm_cycles >= 2, "frozen_confirm_cycles", p.frozen_confirm_cycles, "a count >= 2");
+  for (int j = 0; j < kNumJoints; ++j) {
+    require(p.probe_amplitude_Nm[j] >= 0.0, "probe_amplitude_Nm", p.probe_amplitude_Nm[j], "a torque >= 0 N m per joint (0 = no probe)");
+  }
+  require(p.probe_window_cycles >= 16 && p.probe_window_cycles <= kMaxProbeWindowCycles, "probe_window_cycles",
+          p.probe_window_cycles, "a window in [16, 512] cycles");
+  require(p.probe_first_harmonic >= 1 && 2 * (p.probe_first_harmonic + kNumJoints - 1) < p.probe_window_cycles,
+          "probe_first_harmonic", p.probe_first_harmonic,
+          "an integer >= 1 whose highest joint harmonic (first + 5) stays below half the window (Nyquist)");
+  require(p.probe_learn_time_s > 0.0, "probe_learn_time_s", p.probe_learn_time_s, "a time > 0 s");
+  require(p.probe_min_ratio > 0.0 && p.probe_min_ratio < 1.0, "probe_min_ratio", p.probe_min_ratio, "a fraction in (0, 1)");
+  require(p.probe_max_boost > 1.5, "probe_max_boost", p.probe_max_boost, "a factor > 1.5");
   require(p.frozen_min_ref_speed_rad_s > 0.0, "frozen_min_ref_speed_rad_s", p.frozen_min_ref_speed_rad_s,
           "a speed > 0 rad/s");
   require(p.jump_margin_rad > 0.0, "jump_margin_rad", p.jump_margin_rad, "an angle > 0 rad");
@@ -63,6 +81,8 @@ void validate(const MonitorParams& p) {
 FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
   validate(params_);
   alpha_effectiveness_ = lowPassGain(params_.effectiveness_filter_hz, params_.period_s);
+  static_assert(kMaxProbeWindow == kMaxProbeWindowCycles);
+  probe_learn_alpha_ = std::min(1.0, params_.period_s / params_.probe_learn_time_s);
   reset();
 }
 
@@ -81,6 +101,28 @@ void FaultMonitor::reset() noexcept {
   for (auto& h : tde_history_) h.setZero();
   tde_filtered_.setZero();
   effectiveness_count_.fill(0);
+  for (auto& r : probe_ring_) r.fill({});
+  probe_sum_.fill({});
+  g0_re_.fill(0.0);
+  g0_im_.fill(0.0);
+  probe_filled_.fill(0);
+  g0_known_.fill(false);
+  boost0_.fill(0.0);
+  probe_count_.fill(0);
+  unchanged_count_.fill(0);
+}
+
+void FaultMonitor::probeTorques(JointVec& tau_Nm) const noexcept {
+  tau_Nm.setZero();
+  if (!params_.actuator_effectiveness) return;
+  const auto N = static_cast<std::uint64_t>(params_.probe_window_cycles);
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (params_.probe_amplitude_Nm[j] <= 0.0) continue;
+    // Integer harmonics of the window: the phase repeats exactly every N cycles.
+    const auto m = static_cast<std::uint64_t>(params_.probe_first_harmonic + j);
+    const double phase = kTwoPi * static_cast<double>((m * cycle_) % N) / static_cast<double>(N);
+    tau_Nm[j] = params_.probe_amplitude_Nm[j] * std::sin(phase);
+  }
 }
 
 void FaultMonitor::raise(FaultCode code, int joint, MonitorOutput& out) noexcept {
@@ -94,6 +136,8 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
   out.count = 0;
   out.torque_residual_Nm.setZero();
   out.effectiveness_Nm.setZero();
+  out.probe_ratio.setOnes();
+  out.probe_boost.setOnes();
   // d: how far the TDE estimate moved over the last W cycles.
   const auto W = static_cast<std::uint64_t>(params_.effectiveness_window_cycles);
   tde_filtered_ = cycle_ == 0 ? in.tde_estimate_Nm : JointVec(tde_filtered_ + alpha_effectiveness_ * (in.tde_estimate_Nm - tde_filtered_));
@@ -156,11 +200,80 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
       if (residual_count_[k] >= params_.torque_residual_cycles) raise(FaultCode::kTorqueTrackingResidual, j, out);
     }
 
+    // d's probe: demodulate the velocity against the probe phase of the command it answers.
+    const bool probed = params_.actuator_effectiveness && params_.probe_amplitude_Nm[j] > 0.0;
+    bool probe_flags = false;
+    if (probed && !passive && have_command) {
+      const auto N = static_cast<std::uint64_t>(params_.probe_window_cycles);
+      const auto m = static_cast<std::uint64_t>(params_.probe_first_harmonic + j);
+      const std::uint64_t answered_cycle = cycle_ - static_cast<std::uint64_t>(lag);
+      const double phase = kTwoPi * static_cast<double>((m * answered_cycle) % N) / static_cast<double>(N);
+      const auto slot = static_cast<std::size_t>(cycle_ % N);
+      const double sn = std::sin(phase), cs = std::cos(phase);
+      // The velocity and the torque the drive was commanded (the probe plus whatever the
+      // controller adds at that frequency: the TDE boosts its command when the actuator
+      // delivers less), each at the probe's frequency, over the window.
+      const std::array<double, 4> p{d.velocity_rad_s * sn, d.velocity_rad_s * cs, answered[j] * sn, answered[j] * cs};
+      for (std::size_t c = 0; c < 4; ++c) {
+        probe_sum_[k][c] += p[c] - probe_ring_[k][slot][c];
+        probe_ring_[k][slot][c] = p[c];
+      }
+      if (slot == N - 1) {
+        // Once per window: re-add the sums from the ring, so rounding never accumulates.
+        std::array<double, 4> sum{};
+        for (std::size_t i = 0; i < N; ++i) {
+          for (std::size_t c = 0; c < 4; ++c) sum[c] += probe_ring_[k][i][c];
+        }
+        probe_sum_[k] = sum;
+      }
+      if (probe_filled_[k] < params_.probe_window_cycles) ++probe_filled_[k];
+      if (probe_filled_[k] >= params_.probe_window_cycles && cycle_ >= static_cast<std::uint64_t>(params_.warmup_cycles)) {
+        // Over a whole window the probe A sin() demodulates to exactly (N A / 2, 0).
+        const double p_amp = 0.5 * static_cast<double>(N) * params_.probe_amplitude_Nm[j];
+        // 1. Response to the probe (rad/s per N m, complex). Referenced to the known probe,
+        //    not to the command, so that the controller's reaction to sensor noise (correlated
+        //    with the velocity noise) cannot bias it.
+        const double g_re = probe_sum_[k][0] / p_amp, g_im = probe_sum_[k][1] / p_amp;
+        // 2. Command boost: the command's content at the probe frequency over the probe. A
+        //    weak actuator makes the TDE boost its command until the joint moves as before.
+        const double boost = std::hypot(probe_sum_[k][2], probe_sum_[k][3]) / p_amp;
+        if (!g0_known_[k]) {
+          g0_re_[k] = g_re;
+          g0_im_[k] = g_im;
+          boost0_[k] = boost;
+          g0_known_[k] = true;
+        }
+        const double g0_sq = g0_re_[k] * g0_re_[k] + g0_im_[k] * g0_im_[k];
+        const double ratio = g0_sq > 0.0 ? (g_re * g0_re_[k] + g_im * g0_im_[k]) / g0_sq : 1.0;
+        const double boost_ratio = boost0_[k] > 0.0 ? boost / boost0_[k] : 1.0;
+        out.probe_ratio[j] = ratio;
+        out.probe_boost[j] = boost_ratio;
+        if ((!params_.probe_response_test[k] || ratio >= params_.probe_min_ratio + 0.1) &&
+            boost_ratio <= params_.probe_max_boost - 0.5) {
+          // Healthy enough to learn from (a failing joint never drags its own reference along).
+          g0_re_[k] += probe_learn_alpha_ * (g_re - g0_re_[k]);
+          g0_im_[k] += probe_learn_alpha_ * (g_im - g0_im_[k]);
+          boost0_[k] += probe_learn_alpha_ * (boost - boost0_[k]);
+        }
+        const bool response_bad = params_.probe_response_test[k] && ratio < params_.probe_min_ratio;
+        const bool bad = response_bad || boost_ratio > params_.probe_max_boost;
+        probe_count_[k] = bad ? probe_count_[k] + 1 : 0;
+        probe_flags = probe_count_[k] >= params_.effectiveness_cycles;
+      }
+    }
+    if (have_prev_[k]) unchanged_count_[k] = d.position_rad == prev_position_[k] ? unchanged_count_[k] + 1 : 0;
+    if (probe_flags) {
+      // No response: a dead actuator, or an encoder that stopped reporting the motion.
+      raise(params_.encoder_plausibility && unchanged_count_[k] >= params_.frozen_confirm_cycles ? FaultCode::kEncoderFrozen
+                                                                                              : FaultCode::kActuatorIneffective,
+            j, out);
+    }
+
     // e: the encoder against the motion it should show.
     if (params_.encoder_plausibility && have_prev_[k]) {
-      const bool must_move = std::abs(in.qd_ref_rad_s[j]) > params_.frozen_min_ref_speed_rad_s;
+      const bool must_move = std::abs(in.qd_ref_rad_s[j]) > params_.frozen_min_ref_speed_rad_s || (probed && !passive);
       frozen_count_[k] = (d.position_rad == prev_position_[k] && must_move) ? frozen_count_[k] + 1 : 0;
-      if (frozen_count_[k] >= params_.frozen_cycles) raise(FaultCode::kEncoderFrozen, j, out);
+      if (frozen_count_[k] >= params_.frozen_cycles[k]) raise(FaultCode::kEncoderFrozen, j, out);
       const double expected = 0.5 * (d.velocity_rad_s + prev_velocity_[k]) * params_.period_s;
       if (std::abs(d.position_rad - prev_position_[k] - expected) > params_.jump_margin_rad) {
         raise(FaultCode::kEncoderJump, j, out);

@@ -24,6 +24,15 @@ void require(bool ok, const char* key, double v, const char* allowed) {
 constexpr JointMask bit(int j) noexcept { return static_cast<JointMask>(1u << j); }
 constexpr bool validJoint(int j) noexcept { return j >= 0 && j < kNumJoints; }
 
+class FixedAnswer final : public FeasibilityCheck {
+ public:
+  explicit FixedAnswer(bool answer) : answer_(answer) {}
+  [[nodiscard]] bool feasible(JointMask /*passive*/) const noexcept override { return answer_; }
+
+ private:
+  bool answer_;
+};
+
 }  // namespace
 
 const char* modeName(Mode mode) noexcept {
@@ -170,6 +179,12 @@ void ModeMachine::enterSafeStop(FaultCode cause, int joint, const JointVec& qd_r
 
 ModeDecision ModeMachine::onCycle(const FaultEvent* events, int count, bool task_feasible,
                                   const JointVec& qd_rad_s) noexcept {
+  const FixedAnswer answer(task_feasible);
+  return onCycle(events, count, &answer, qd_rad_s);
+}
+
+ModeDecision ModeMachine::onCycle(const FaultEvent* events, int count, const FeasibilityCheck* feasibility,
+                                  const JointVec& qd_rad_s) noexcept {
   ModeDecision d;
   d.newly_enabled = pending_enabled_;
   pending_enabled_ = kNoJoints;
@@ -204,7 +219,9 @@ ModeDecision ModeMachine::onCycle(const FaultEvent* events, int count, bool task
         passive_cause = e.code;
         passive_joint = e.joint;
       }
-      if (maskCount(passive_) > params_.max_passive && stop_cause == FaultCode::kNone) {
+      const bool must_stop = maskCount(passive_) > params_.max_passive ||
+                             params_.on_actuator_fault[static_cast<std::size_t>(e.joint)] == ActuatorFaultPolicy::kSafeStop;
+      if (must_stop && stop_cause == FaultCode::kNone) {
         stop_cause = e.code;
         stop_joint = e.joint;
       }
@@ -227,8 +244,8 @@ ModeDecision ModeMachine::onCycle(const FaultEvent* events, int count, bool task
       if (stop_cause != FaultCode::kNone) {
         enterSafeStop(stop_cause, stop_joint, qd_rad_s);
         d.safe_stop_started = true;
-      } else if (!task_feasible) {
-        enterSafeStop(FaultCode::kTaskInfeasible, -1, qd_rad_s);
+      } else if (feasibility != nullptr && !feasibility->feasible(passive_)) {
+        enterSafeStop(FaultCode::kTaskInfeasible, newly != kNoJoints ? passive_joint : -1, qd_rad_s);
         d.safe_stop_started = true;
       } else if (newly != kNoJoints) {
         mode_ = Mode::kUnderactuated;
@@ -256,8 +273,22 @@ ModeDecision ModeMachine::onCycle(const FaultEvent* events, int count, bool task
   reported_mode_ = mode_;
   d.passive = passive_;
   d.newly_passive = newly;
-  d.enable = activeMask();
   d.unobservable = unobservable_;
+  switch (mode_) {
+    case Mode::kFullyActuated:
+    case Mode::kUnderactuated:
+      d.enable = activeMask();
+      d.brake = kNoJoints;
+      break;
+    case Mode::kSafeStop:
+      d.enable = static_cast<JointMask>(activeMask() & ~unobservable_);
+      d.brake = static_cast<JointMask>(passive_ | unobservable_);
+      break;
+    case Mode::kLatched:
+      d.enable = kNoJoints;  // the brakes hold the arm
+      d.brake = kAllJoints;
+      break;
+  }
   d.cause = cause_;
   d.cause_joint = cause_joint_;
   return d;

@@ -41,6 +41,8 @@ struct MujocoPlant::Impl {
   double smoothing_rad_s = 1e-3;
   fw::JointVec coulomb_Nm = fw::JointVec::Zero();
   fw::JointVec viscous_Nms_per_rad = fw::JointVec::Zero();
+  fw::JointVec brake_Nm = fw::JointVec::Zero();  // holding torque of each engaged brake, 0 = released
+  int base_integrator = mjINT_EULER;
   ~Impl() {
     if (scratch != nullptr) mj_deleteData(scratch);
     if (d != nullptr) mj_deleteData(d);
@@ -72,6 +74,7 @@ MujocoPlant::MujocoPlant(const fw::RobotModel& model, const MjcfOptions& options
   impl_->d = mj_makeData(impl_->m);
   impl_->scratch = mj_makeData(impl_->m);
   impl_->flange_site = mj_name2id(impl_->m, mjOBJ_SITE, "flange");
+  impl_->base_integrator = impl_->m->opt.integrator;
   reset(fw::JointVec::Zero(), fw::JointVec::Zero());
 }
 
@@ -79,6 +82,11 @@ MujocoPlant::~MujocoPlant() = default;
 
 void MujocoPlant::reset(const fw::JointVec& q_rad, const fw::JointVec& qd_rad_s) noexcept {
   mj_resetData(impl_->m, impl_->d);
+  impl_->brake_Nm.setZero();
+  impl_->m->opt.integrator = impl_->base_integrator;
+  if (!impl_->friction) {
+    for (int i = 0; i < fw::kNumJoints; ++i) impl_->m->dof_damping[i] = 0.0;
+  }
   for (int i = 0; i < fw::kNumJoints; ++i) {
     impl_->d->qpos[i] = q_rad[i];
     impl_->d->qvel[i] = qd_rad_s[i];
@@ -104,12 +112,36 @@ void MujocoPlant::step(const fw::JointVec& tau_Nm) noexcept {
       m->dof_damping[i] = coulomb + impl_->viscous_Nms_per_rad[i];
     }
   }
+  bool any_brake = false;
+  for (int i = 0; i < fw::kNumJoints; ++i) {
+    const double hold = impl_->brake_Nm[i];
+    if (hold <= 0.0) {
+      if (!impl_->friction) m->dof_damping[i] = 0.0;
+      continue;
+    }
+    // The same secant trick: a slipping brake gives hold / |qd| (its full torque against the
+    // motion); near rest the damping saturates at a stiff hold.
+    constexpr double kHoldDamping_Nms_per_rad = 1e7;
+    const double speed = std::abs(d->qvel[i]);
+    const double b = speed * kHoldDamping_Nms_per_rad > hold ? hold / speed : kHoldDamping_Nms_per_rad;
+    m->dof_damping[i] = (impl_->friction ? m->dof_damping[i] : 0.0) + b;
+    any_brake = true;
+  }
+  m->opt.integrator = any_brake && impl_->base_integrator == mjINT_RK4 ? mjINT_EULER : impl_->base_integrator;
   mj_step(m, d);
+}
+
+void MujocoPlant::setBrake(int joint_index, double holding_torque_Nm) noexcept {
+  if (joint_index < 0 || joint_index >= fw::kNumJoints) return;
+  impl_->brake_Nm[joint_index] = std::isfinite(holding_torque_Nm) && holding_torque_Nm > 0.0 ? holding_torque_Nm : 0.0;
+}
+
+bool MujocoPlant::braked(int joint_index) const noexcept {
+  return joint_index >= 0 && joint_index < fw::kNumJoints && impl_->brake_Nm[joint_index] > 0.0;
 }
 
 fw::JointVec MujocoPlant::frictionTorque() const noexcept {
   fw::JointVec tau = fw::JointVec::Zero();
-  if (!impl_->friction) return tau;
   for (int i = 0; i < fw::kNumJoints; ++i) tau[i] = -impl_->m->dof_damping[i] * impl_->d->qvel[i];
   return tau;
 }

@@ -9,7 +9,10 @@ namespace tdvdc::sim {
 
 namespace {
 
-hal::DriveCommand disabledCommand() { return hal::DriveCommand{0.0, false, false}; }
+hal::DriveCommand disabledCommand() { return hal::DriveCommand{0.0, false, false, false}; }
+// What a drive does when its link times out (its own heartbeat-consumer reaction): torque off,
+// brake on.
+hal::DriveCommand linkLostCommand() { return hal::DriveCommand{0.0, false, false, true}; }
 
 // First control cycle at which a fault is active (its start time is >= at_s).
 std::int64_t faultStartCycle(const FaultSpec& f, double period_s) {
@@ -39,6 +42,7 @@ SimulatedDrives::SimulatedDrives(const fw::RobotModel& plant_model, const SimOpt
     base_friction_[k] = plant_model.drives[k];
   }
   for (const FaultSpec& f : options_.faults) fault_start_cycle_.push_back(faultStartCycle(f, options_.period_s));
+  brake_delay_cycles_ = static_cast<int>(std::llround(options_.brake_engage_delay_s / options_.period_s));
   MjcfOptions mjcf;
   mjcf.timestep_s = options_.period_s / options_.substeps;
   mjcf.integrator = options_.integrator;
@@ -62,6 +66,7 @@ void SimulatedDrives::reset(const fw::JointVec& q_rad, const fw::JointVec& qd_ra
   silent_cycles_.fill(0);
   fault_latched_.fill(false);
   prev_fault_reset_.fill(false);
+  brake_request_cycles_.fill(0);
   enabled_.fill(false);
   believed_torque_Nm_.fill(0.0);
   rng_.seed(options_.noise_seed);
@@ -132,7 +137,7 @@ hal::CycleStatus SimulatedDrives::cycle(const hal::BusCommands& commands,
       any_silent = true;
       ++silent_cycles_[k];
       cmd = silent_cycles_[k] <= options_.drive_silent_timeout_cycles ? last_received_[k]
-                                                                       : disabledCommand();
+                                                                       : linkLostCommand();
     } else {
       cmd = effective.drive[k];
       last_received_[k] = cmd;
@@ -143,6 +148,11 @@ hal::CycleStatus SimulatedDrives::cycle(const hal::BusCommands& commands,
     }
     prev_fault_reset_[k] = cmd.fault_reset;
     enabled_[k] = cmd.enable && !fault_latched_[k];
+    // The holding brake bites brake_engage_delay_s after it is asked for, releases at once.
+    brake_request_cycles_[k] = cmd.brake ? brake_request_cycles_[k] + 1 : 0;
+    const bool bite = cmd.brake && brake_request_cycles_[k] > brake_delay_cycles_;
+    if (bite != t.braked) plant_->setBrake(j, bite ? options_.brake_torque_fraction * torque_max_Nm_[k] : 0.0);
+    t.braked = bite;
     double tau = enabled_[k] && std::isfinite(cmd.torque_Nm) ? cmd.torque_Nm : 0.0;
     if (options_.torque_quantum_Nm > 0.0) {
       tau = std::round(tau / options_.torque_quantum_Nm) * options_.torque_quantum_Nm;

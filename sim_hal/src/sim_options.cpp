@@ -67,6 +67,9 @@ void validate(const SimOptions& o) {
   if (o.drive_silent_timeout_cycles < 0) {
     refuse("drive_silent_timeout_cycles", std::to_string(o.drive_silent_timeout_cycles), "an integer >= 0");
   }
+  requireRange("brake_engage_delay_s", o.brake_engage_delay_s, 0.0, 0.024,
+               "a delay in [0, 0.024] s (UR: braking starts within 24 ms)");
+  requireRange("brake_torque_fraction", o.brake_torque_fraction, 0.05, 10.0, "a fraction of the torque limit in [0.05, 10]");
   requireRange("payload.mass_kg", o.payload.mass_kg, 0.0, 100.0, "a mass in [0, 100] kg");
   if (!o.payload.com_flange_m.allFinite()) refuse("payload.com_m", "non-finite", "a finite 3-vector");
   if (o.payload.mass_kg > 0.0) {

@@ -55,6 +55,7 @@ class CartesianTask {
   [[nodiscard]] const PathSample& desired() const noexcept { return desired_; }
   [[nodiscard]] const Chain& chain() const noexcept { return chain_; }
   [[nodiscard]] const JointVec& startJoints() const noexcept { return q_start_; }
+  [[nodiscard]] double period_s() const noexcept { return params_.period_s; }
 
  private:
   bool nominalReference(double t_s) noexcept;

@@ -14,8 +14,20 @@
 //      every cycle, H_hat(k+1) - H_hat(k) = n(k) + H(k) instead of ~0 (n: the required torque),
 //      so its estimate runs away; flagged when H_hat moves by more than a per-joint threshold
 //      within a window of W cycles, for N consecutive cycles
-//   e  encoder plausibility: reading frozen for F cycles while the joint's reference moves;
-//      a jump between two readings larger than the velocity can explain
+//      plus, on the joints given a probe amplitude, an active test that also sees actuators the
+//      task never loads (an unloaded wrist): a small sinusoidal probe torque, one orthogonal
+//      frequency per joint, is added to the command (and to what the TDE believes was applied,
+//      so the controller does not cancel it); the joint's velocity and its commanded torque are
+//      demodulated over a sliding window of N cycles into the response to the probe g = V / P
+//      (complex) and the command boost b = |T| / |P|, whose healthy values the monitor learns
+//      online (model-free). Both are needed: a weak actuator makes the TDE boost its command
+//      until the joint moves as before, so the response alone can look healthy. Flagged when Re(g conj(g0)) / |g0|^2 < probe_min_ratio for N
+//      consecutive cycles, or b / b0 > probe_max_boost: the joint stopped responding to its torque
+//      (dead, or delivering a fraction of it).
+//   e  encoder plausibility: reading frozen for F cycles while the joint must move (its
+//      reference moves, or it is being probed); a jump between two readings larger than the
+//      velocity can explain. When d's probe test flags a joint whose reading has not changed for
+//      frozen_confirm_cycles, the encoder is blamed (kEncoderFrozen), not the actuator.
 #pragma once
 
 #include <array>
@@ -69,9 +81,27 @@ struct MonitorParams {
   JointVec effectiveness_threshold_Nm = JointVec(6.6, 6.6, 3.0, 1.12, 1.12, 1.12);  // 2 % of the UR10 limits
   int effectiveness_cycles = 5;                      // N
   int warmup_cycles = 2000;                          // d ignores the start-up transient
+  // d's probe (active only with actuator_effectiveness). 0 N m: no probe on that joint. The
+  // defaults probe the wrist joints, whose actuators the task may never load: 2 N m is four times
+  // the UR10 wrist's Coulomb friction (a joint at rest still breaks away, so its response hardly
+  // changes between sticking and sliding) and moves the flange by ~1 um at these frequencies.
+  JointVec probe_amplitude_Nm = JointVec::Constant(2.0);
+  // The response test per joint. Off on the heavy joints: their response to a 2 N m probe
+  // (~1e-4 rad/s) drowns in what the path's own acceleration leaks into the window; the boost
+  // test (which needs no motion) still covers them.
+  std::array<bool, kNumJoints> probe_response_test{false, false, false, true, true, true};
+  int probe_window_cycles = 160;   // N: the demodulation window
+  int probe_first_harmonic = 4;    // joint j's probe makes (first + j) periods per window (250-560 Hz)
+  double probe_learn_time_s = 0.02; // time constant of the learned healthy gain g0 (tracks friction regimes)
+  double probe_min_ratio = 0.5;    // flagged below this fraction of g0
+  double probe_max_boost = 2.0;    // or when the command at the probe frequency grows this much
   // e
   bool encoder_plausibility = true;
-  int frozen_cycles = 50;
+  // F per joint. Short on the light wrist: with its encoder frozen the TDE sees no acceleration
+  // and integrates its own command, which spins wrist 3 past 5x its speed limit in ~25 cycles.
+  // A probed joint moves every cycle (wrist 3's probe: ~+-4 encoder counts at 2^20 counts/rev).
+  std::array<int, kNumJoints> frozen_cycles{50, 50, 50, 20, 20, 8};
+  int frozen_confirm_cycles = 20;  // unchanged reading that turns a probe failure into kEncoderFrozen
   double frozen_min_ref_speed_rad_s = 0.01;  // the joint must move faster than this for "frozen"
   double jump_margin_rad = 0.01;             // |dq - qd T| beyond this is a jump
 };
@@ -91,6 +121,8 @@ struct MonitorOutput {
   int count = 0;
   JointVec torque_residual_Nm = JointVec::Zero();  // detector b's signal (for the flight recorder)
   JointVec effectiveness_Nm = JointVec::Zero();    // detector d's: |H_hat(k) - H_hat(k - W)|
+  JointVec probe_ratio = JointVec::Ones();         // d's probe: response / learned healthy response
+  JointVec probe_boost = JointVec::Ones();         // d's probe: command boost / learned healthy boost
 };
 
 class FaultMonitor {
@@ -99,6 +131,9 @@ class FaultMonitor {
   void reset() noexcept;
   // One cycle; a fault is reported once per joint and code until reset().
   void update(const MonitorInput& in, MonitorOutput& out) noexcept;
+  // The probe torque to add to the command of the coming update()'s cycle (0 where no probe,
+  // or with d off). The caller adds it to the drives' command and to the TDE's applied torque.
+  void probeTorques(JointVec& tau_Nm) const noexcept;
   [[nodiscard]] const MonitorParams& params() const noexcept { return params_; }
 
  private:
@@ -121,6 +156,18 @@ class FaultMonitor {
   JointVec tde_filtered_ = JointVec::Zero();
   double alpha_effectiveness_ = 1.0;
   std::array<int, kNumJoints> effectiveness_count_{};
+  // d's probe: ring of the (velocity, commanded torque) x (sin, cos) products and their sums,
+  // the learned gain.
+  static constexpr int kMaxProbeWindow = 512;
+  std::array<std::array<std::array<double, 4>, kMaxProbeWindow>, kNumJoints> probe_ring_{};
+  std::array<std::array<double, 4>, kNumJoints> probe_sum_{};
+  std::array<double, kNumJoints> g0_re_{}, g0_im_{};
+  std::array<int, kNumJoints> probe_filled_{};
+  std::array<bool, kNumJoints> g0_known_{};
+  std::array<double, kNumJoints> boost0_{};
+  std::array<int, kNumJoints> probe_count_{};
+  std::array<int, kNumJoints> unchanged_count_{};
+  double probe_learn_alpha_ = 0.0;
   // reported[joint] bit set per code index, so each fault is confirmed once
   std::array<std::uint32_t, kNumJoints> reported_{};
 };

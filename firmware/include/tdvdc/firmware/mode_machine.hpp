@@ -14,6 +14,7 @@
 // kLatched or kUnderactuated (towards fewer passive joints) only through operatorReset().
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "tdvdc/firmware/controller.hpp"
@@ -68,6 +69,20 @@ const char* reactionName(FaultReaction reaction) noexcept;  // "none", "passive"
 // such a joint is excluded from the "arm stopped" test of the safe stop.
 bool makesUnobservable(FaultCode code) noexcept;
 
+// Per joint: what a dead actuator there does (ModeParams::on_actuator_fault).
+enum class ActuatorFaultPolicy : std::uint8_t {
+  kContinueIfFeasible = 0,  // passive joint, underactuated mode, if the FeasibilityCheck agrees
+  kSafeStop = 1,            // always stop (e.g. a joint whose brake must never be left open)
+};
+
+// The task-feasibility question the machine asks for a candidate passive set (TaskFeasibility
+// answers it in the executive, bound to the current time). Real-time: noexcept, O(1).
+class FeasibilityCheck {
+ public:
+  virtual ~FeasibilityCheck() = default;
+  [[nodiscard]] virtual bool feasible(JointMask passive) const noexcept = 0;
+};
+
 struct ModeParams {
   // Control period. Braking starts in the cycle the stop is decided, so the braking latency
   // after confirmation is at most one period; must be <= 24 ms.
@@ -85,6 +100,7 @@ struct ModeParams {
   double stopped_speed_rad_s = 0.01;
   // How many passive joints the task can take. One more dead actuator means a safe stop.
   int max_passive = 1;
+  std::array<ActuatorFaultPolicy, kNumJoints> on_actuator_fault{};  // all kContinueIfFeasible
 };
 
 // Throws std::invalid_argument naming the parameter, the value and the allowed range.
@@ -99,6 +115,10 @@ struct ModeDecision {
   JointMask enable = kNoJoints;         // drives to keep enabled (every non-passive joint)
   JointMask newly_enabled = kNoJoints;  // joints an operatorReset() re-enabled since the last cycle
   JointMask unobservable = kNoJoints;   // joints whose feedback is lost or wrong
+  // Joints whose holding brake must be engaged now: in kSafeStop the passive and unobservable
+  // joints (nothing else can stop them), in kLatched every joint. Passive joints of
+  // kUnderactuated stay free (the underactuated mode needs them to move).
+  JointMask brake = kNoJoints;
   bool safe_stop_started = false;  // the stop begins this cycle: capture q, qd for the ramp
   FaultCode cause = FaultCode::kNone;  // the code that caused the last transition (kNone: reset)
   int cause_joint = -1;                // its joint (0-based), -1 for none
@@ -119,8 +139,15 @@ class ModeMachine {
   [[nodiscard]] const ModeParams& params() const noexcept { return params_; }
 
   // One control cycle: the faults the monitor (and the estimator / executive) confirmed this
-  // cycle, whether the Cartesian task is feasible with the current passive set, and the
-  // measured joint velocities. events may be null when count <= 0.
+  // cycle, the feasibility check for the resulting passive set (asked whenever a joint is
+  // passive in a running mode; null = always feasible), and the measured joint velocities.
+  // events may be null when count <= 0.
+  ModeDecision onCycle(const FaultEvent* events, int count, const FeasibilityCheck* feasibility,
+                       const JointVec& qd_rad_s) noexcept;
+  ModeDecision onCycle(const MonitorOutput& monitor, const FeasibilityCheck* feasibility, const JointVec& qd_rad_s) noexcept {
+    return onCycle(monitor.events.data(), monitor.count, feasibility, qd_rad_s);
+  }
+  // The same with a fixed answer for whatever passive set results (tests, simple set-ups).
   ModeDecision onCycle(const FaultEvent* events, int count, bool task_feasible, const JointVec& qd_rad_s) noexcept;
   ModeDecision onCycle(const MonitorOutput& monitor, bool task_feasible, const JointVec& qd_rad_s) noexcept {
     return onCycle(monitor.events.data(), monitor.count, task_feasible, qd_rad_s);

@@ -50,6 +50,10 @@ struct DriveCommand {
   double torque_Nm = 0.0;   // joint-side torque set-point (CiA 402 target torque, scaled)
   bool enable = false;      // true: operation enabled; false: disable voltage (zero torque)
   bool fault_reset = false; // rising edge clears a latched drive fault (CiA 402 controlword bit 7)
+  // Engage the joint's spring-applied holding brake (CiA 402 0x60FE:01 bit 0, "set brake").
+  // A disabled drive WITHOUT brake leaves its joint free: the passive joint of the underactuated
+  // mode. The brake is also applied by the drive itself when its link times out.
+  bool brake = false;
 };
 
 struct DriveFeedback {

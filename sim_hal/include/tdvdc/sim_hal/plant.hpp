@@ -41,7 +41,13 @@ class MujocoPlant {
   // Changes a joint's friction online (a dead actuator can leave its joint frictionless).
   // No effect unless the plant was built with joint_friction.
   void setJointFriction(int joint_index, double coulomb_Nm, double viscous_Nms_per_rad) noexcept;
-  // Friction torque acting on the joints over the last step (zero without joint_friction).
+  // Holding brake: 0 releases it; > 0 makes it a slipping friction of that many N m until the
+  // joint rests, then a stiff hold (creep ~ load / 1e7 rad/s). Integrated implicitly as a joint
+  // damping, like the friction; while any brake acts, an RK4 plant steps with semi-implicit
+  // Euler (RK4 treats damping explicitly).
+  void setBrake(int joint_index, double holding_torque_Nm) noexcept;
+  [[nodiscard]] bool braked(int joint_index) const noexcept;
+  // Friction (and brake) torque acting on the joints over the last step (zero without either).
   [[nodiscard]] fw::JointVec frictionTorque() const noexcept;
 
   // MuJoCo's own inverse dynamics and inertia at a given state, on scratch data (validation).

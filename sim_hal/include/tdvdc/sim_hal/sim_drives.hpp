@@ -21,6 +21,7 @@ struct DriveTruth {
   bool silent = false;
   bool encoder_frozen = false;
   double torque_fraction = 1.0;      // < 1 while torque-capped
+  bool braked = false;               // the holding brake acts on the joint
   double delivered_torque_Nm = 0.0;  // what the actuator put into the joint over the last period
 };
 
@@ -63,6 +64,8 @@ class SimulatedDrives final : public hal::DriveBus {
   std::array<bool, fw::kNumJoints> fault_latched_{};
   std::array<bool, fw::kNumJoints> prev_fault_reset_{};
   std::array<bool, fw::kNumJoints> enabled_{};
+  std::array<int, fw::kNumJoints> brake_request_cycles_{};
+  int brake_delay_cycles_ = 0;
   std::array<double, fw::kNumJoints> believed_torque_Nm_{};
   std::array<hal::DriveFeedback, fw::kNumJoints> published_{};  // last sample of each drive
 

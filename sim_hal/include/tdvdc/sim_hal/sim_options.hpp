@@ -59,7 +59,12 @@ struct SimOptions {
   int transport_delay_cycles = 0;   // command applied this many periods late
   bool joint_friction = false;      // plant applies the model's Coulomb and viscous friction
   double friction_smoothing_rad_s = 1e-3;  // Coulomb smoothed as tanh(qd / v_s) (see mjcf.hpp)
-  int drive_silent_timeout_cycles = 10;  // a silent drive holds its last command this long, then zero
+  int drive_silent_timeout_cycles = 10;  // a silent drive holds its last command this long, then zero + brake
+  // Holding brakes (spring-applied, engaged on DriveCommand::brake or a link timeout). The brake
+  // bites after brake_engage_delay_s (UR: braking starts within 24 ms) and then acts as a
+  // slipping friction of brake_torque_fraction x the joint's torque limit until the joint rests.
+  double brake_engage_delay_s = 0.01;
+  double brake_torque_fraction = 1.0;
 
   Payload payload;
   Disturbance disturbance = Disturbance::kNone;

@@ -1,0 +1,129 @@
+// One control cycle of the firmware, between the bus read and the bus write:
+//   estimate  measured velocity filter, the Cartesian task's joint reference (or the safe-stop
+//             ramp), the passive set;
+//   control   the controller's step;
+//   monitor   the fault monitor, the mode machine (with the task-feasibility check bound to
+//             this cycle's time) and the reaction, in the same cycle: zero torque, disable and
+//             (per mode) brake at the faulted drives, the controller's passive set and TDE
+//             memory re-seeded, the safe-stop ramp captured; the flight recorder fed (and frozen
+//             on a fault).
+// The stages are separate calls so that the executive can time each; step() runs all three.
+// The bus side (read: DriveSample per joint; write: CycleCommands) stays with the caller, so
+// firmware/ needs no HAL type.
+//
+// Real-time contract: every method but the constructor is noexcept, allocation-, lock- and
+// I/O-free. Everything it uses is owned by the caller and set up before the first cycle.
+#pragma once
+
+#include <array>
+
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/controller.hpp"
+#include "tdvdc/firmware/fault_monitor.hpp"
+#include "tdvdc/firmware/flight_recorder.hpp"
+#include "tdvdc/firmware/mode_machine.hpp"
+#include "tdvdc/firmware/task_feasibility.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
+
+namespace tdvdc::fw {
+
+struct ControlCycleParams {
+  double period_s = 1e-4;
+  double velocity_filter_hz = 0.0;  // first-order low-pass on measured velocity (0 = off)
+  // Records the flight recorder keeps after the fault that froze it (the aftermath).
+  std::size_t flight_post_trigger_records = 5000;
+};
+
+// What goes to the drives this cycle.
+struct CycleCommands {
+  JointVec tau_Nm = JointVec::Zero();
+  JointMask enable = kNoJoints;
+  JointMask brake = kNoJoints;
+};
+
+using DriveSamples = std::array<DriveSample, kNumJoints>;
+
+class ControlCycle {
+ public:
+  // monitor and modes: both or neither (neither: nothing is detected; faults can only be
+  // announced with forcePassive, the paper's known-instant switch). feasibility and recorder
+  // are optional. Throws std::invalid_argument for monitor without modes or vice versa.
+  ControlCycle(Controller& controller, CartesianTask& task, FaultMonitor* monitor, ModeMachine* modes,
+               const TaskFeasibility* feasibility, FlightRecorder* recorder, const ControlCycleParams& params);
+
+  // Start from the first sample: every controller, filter and machine back to start-up.
+  void reset(const DriveSamples& first) noexcept;
+  // The paper's known-instant switch: these joints' actuators are dead from the next cycle on.
+  void forcePassive(JointMask passive) noexcept;
+
+  void estimate(const DriveSamples& drive, double t_s, double dt_s) noexcept;
+  void control() noexcept;
+  // extra_events: faults found outside the monitor this cycle (the executive's overruns).
+  void monitor(CycleCommands& out, const FaultEvent* extra_events = nullptr, int extra_count = 0) noexcept;
+  void step(const DriveSamples& drive, double t_s, double dt_s, CycleCommands& out) noexcept {
+    estimate(drive, t_s, dt_s);
+    control();
+    monitor(out);
+  }
+
+  [[nodiscard]] const JointVec& q() const noexcept { return q_; }
+  [[nodiscard]] const JointVec& qd() const noexcept { return qd_; }
+  [[nodiscard]] const JointReference& reference() const noexcept { return ref_; }
+  [[nodiscard]] const ControlOutput& controlOutput() const noexcept { return out_; }
+  [[nodiscard]] const MonitorOutput& monitorOutput() const noexcept { return monitor_out_; }
+  [[nodiscard]] const ModeDecision& decision() const noexcept { return decision_; }
+  [[nodiscard]] JointMask passive() const noexcept { return passive_; }
+  [[nodiscard]] Mode mode() const noexcept { return decision_.mode; }
+  [[nodiscard]] bool stopping() const noexcept { return stopping_; }
+  [[nodiscard]] std::uint64_t cycles() const noexcept { return cycle_; }
+  [[nodiscard]] const CartesianTask& task() const noexcept { return task_; }
+  // The first fault confirmed (by the monitor or the executive), kNone if none yet.
+  [[nodiscard]] const FaultEvent& firstFault() const noexcept { return first_fault_; }
+  [[nodiscard]] InfeasibleReason infeasibleReason() const noexcept { return infeasible_reason_; }
+
+ private:
+  class BoundFeasibility final : public FeasibilityCheck {
+   public:
+    const TaskFeasibility* table = nullptr;
+    double t_s = 0.0;
+    mutable InfeasibleReason last = InfeasibleReason::kNone;
+    [[nodiscard]] bool feasible(JointMask passive) const noexcept override {
+      return table == nullptr || table->feasible(passive, t_s, &last);
+    }
+  };
+
+  void applyPassive(JointMask passive) noexcept;
+
+  Controller& controller_;
+  TdVdcController* tdvdc_;  // the same object when it is TD-VDC: its TDE feeds detector d
+  CartesianTask& task_;
+  FaultMonitor* monitor_;
+  ModeMachine* modes_;
+  FlightRecorder* recorder_;
+  ControlCycleParams params_;
+  double alpha_v_ = 1.0;
+  BoundFeasibility feasibility_;
+
+  // State.
+  std::uint64_t cycle_ = 0;
+  double t_s_ = 0.0;
+  double dt_s_ = 1e-4;
+  DriveSamples drive_{};
+  JointVec q_ = JointVec::Zero();
+  JointVec qd_ = JointVec::Zero();
+  JointReference ref_;
+  ControlOutput out_;
+  MonitorOutput monitor_out_;
+  ModeDecision decision_;
+  JointMask passive_ = kNoJoints;
+  JointMask forced_ = kNoJoints;
+  bool stopping_ = false;
+  JointVec q_stop_ = JointVec::Zero();
+  JointVec qd_stop_ = JointVec::Zero();
+  FaultEvent first_fault_;
+  InfeasibleReason infeasible_reason_ = InfeasibleReason::kNone;
+  static constexpr int kMaxEvents = MonitorOutput::kMaxEvents + 4;
+  std::array<FaultEvent, kMaxEvents> events_{};
+};
+
+}  // namespace tdvdc::fw

@@ -1,0 +1,174 @@
+#include "tdvdc/firmware/control_cycle.hpp"
+
+#include <stdexcept>
+
+#include "tdvdc/firmware/filters.hpp"
+
+namespace tdvdc::fw {
+
+namespace {
+constexpr JointMask kAll = static_cast<JointMask>((1u << kNumJoints) - 1u);
+}
+
+ControlCycle::ControlCycle(Controller& controller, CartesianTask& task, FaultMonitor* monitor, ModeMachine* modes,
+                           const TaskFeasibility* feasibility, FlightRecorder* recorder, const ControlCycleParams& params)
+    : controller_(controller),
+      tdvdc_(dynamic_cast<TdVdcController*>(&controller)),
+      task_(task),
+      monitor_(monitor),
+      modes_(modes),
+      recorder_(recorder),
+      params_(params) {
+  if ((monitor == nullptr) != (modes == nullptr)) {
+    throw std::invalid_argument("control cycle: the fault monitor and the mode machine go together (both or neither)");
+  }
+  if (!(params.period_s > 0.0)) throw std::invalid_argument("control cycle: period_s must be > 0");
+  alpha_v_ = lowPassGain(params.velocity_filter_hz, params.period_s);
+  feasibility_.table = feasibility;
+}
+
+void ControlCycle::reset(const DriveSamples& first) noexcept {
+  cycle_ = 0;
+  t_s_ = 0.0;
+  dt_s_ = params_.period_s;
+  drive_ = first;
+  for (int j = 0; j < kNumJoints; ++j) {
+    q_[j] = first[static_cast<std::size_t>(j)].position_rad;
+    qd_[j] = first[static_cast<std::size_t>(j)].velocity_rad_s;
+  }
+  task_.reset();
+  controller_.reset(q_, qd_, JointVec::Zero());
+  if (monitor_ != nullptr) monitor_->reset();
+  if (modes_ != nullptr) modes_->reset();
+  ref_ = {};
+  out_ = {};
+  monitor_out_ = {};
+  decision_ = {};
+  decision_.enable = kAll;
+  passive_ = kNoJoints;
+  forced_ = kNoJoints;
+  stopping_ = false;
+  first_fault_ = {};
+  infeasible_reason_ = InfeasibleReason::kNone;
+}
+
+void ControlCycle::forcePassive(JointMask passive) noexcept { forced_ = static_cast<JointMask>(forced_ | passive); }
+
+void ControlCycle::applyPassive(JointMask passive) noexcept {
+  passive_ = passive;
+  controller_.setPassive(passive_, q_, qd_);
+}
+
+void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) noexcept {
+  drive_ = drive;
+  t_s_ = t_s;
+  dt_s_ = dt_s;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    q_[j] = drive[k].position_rad;
+    const double v = drive[k].velocity_rad_s;
+    qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
+  }
+  if ((forced_ & ~passive_) != 0) applyPassive(static_cast<JointMask>(passive_ | forced_));
+  task_.update(t_s, passive_, q_, qd_, ref_);
+  if (stopping_) modes_->safeStopReference(q_stop_, qd_stop_, modes_->timeSinceStop_s(), ref_);
+}
+
+void ControlCycle::control() noexcept {
+  ControlInput in;
+  in.q_rad = q_;
+  in.qd_rad_s = qd_;
+  in.ref = ref_;
+  in.dt_s = dt_s_;
+  controller_.step(in, out_);
+  if (monitor_ != nullptr && !stopping_) {
+    // The monitor's probe rides on the command; the TDE must know it was applied, or it would
+    // estimate it as a disturbance and cancel it one period later.
+    JointVec probe;
+    monitor_->probeTorques(probe);
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (inMask(passive_, j)) probe[j] = 0.0;
+    }
+    if (!probe.isZero(0.0)) {
+      out_.tau_Nm += probe;
+      if (tdvdc_ != nullptr) tdvdc_->setAppliedTorque(out_.tau_Nm);
+    }
+  }
+}
+
+void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, int extra_count) noexcept {
+  cmd.tau_Nm = out_.tau_Nm;
+  cmd.enable = static_cast<JointMask>(~passive_ & kAll);
+  cmd.brake = kNoJoints;
+  int n = 0;
+  if (monitor_ != nullptr) {
+    MonitorInput mi;
+    mi.drive = drive_;
+    mi.tau_cmd_Nm = out_.tau_Nm;
+    mi.qd_ref_rad_s = ref_.qd_rad_s;
+    mi.passive = passive_;
+    if (tdvdc_ != nullptr) {
+      mi.tde_estimate_Nm = tdvdc_->tdeEstimate_Nm();
+      mi.tde_valid = true;
+    }
+    monitor_->update(mi, monitor_out_);
+    // The monitor's events and the executive's, in one list for the mode machine.
+    for (int i = 0; i < monitor_out_.count && n < kMaxEvents; ++i) events_[static_cast<std::size_t>(n++)] = monitor_out_.events[static_cast<std::size_t>(i)];
+    for (int i = 0; extra_events != nullptr && i < extra_count && n < kMaxEvents; ++i) {
+      events_[static_cast<std::size_t>(n++)] = extra_events[i];
+    }
+    if (n > 0 && first_fault_.code == FaultCode::kNone) first_fault_ = events_[0];
+    feasibility_.t_s = t_s_;
+    feasibility_.last = InfeasibleReason::kNone;
+    decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
+    if (decision_.mode_changed && decision_.cause == FaultCode::kTaskInfeasible) infeasible_reason_ = feasibility_.last;
+    // The controller's passive set: the dead actuators, and while stopping the drives that are
+    // disabled as well (no torque reaches those joints).
+    const JointMask dead = stopping_ || decision_.safe_stop_started
+                               ? static_cast<JointMask>(decision_.passive | decision_.unobservable)
+                               : decision_.passive;
+    if (dead != passive_) {
+      const JointMask newly = static_cast<JointMask>(dead & ~passive_);
+      applyPassive(dead);
+      if (tdvdc_ != nullptr && newly != kNoJoints) {
+        // The dead actuators delivered nothing since they died: the TDE must not count it.
+        JointVec applied = out_.tau_Nm;
+        for (int j = 0; j < kNumJoints; ++j) {
+          if (inMask(dead, j)) applied[j] = 0.0;
+        }
+        tdvdc_->setAppliedTorque(applied);
+      }
+    }
+    if (decision_.safe_stop_started) {
+      stopping_ = true;
+      q_stop_ = q_;
+      qd_stop_ = qd_;
+    }
+    cmd.enable = decision_.enable;
+    cmd.brake = decision_.brake;
+  }
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (!inMask(cmd.enable, j)) cmd.tau_Nm[j] = 0.0;  // zero torque where the drive is off, this cycle
+  }
+  if (recorder_ != nullptr) {
+    CycleRecord r;
+    r.cycle = cycle_;
+    r.t_s = t_s_;
+    r.q_rad = q_;
+    r.qd_rad_s = qd_;
+    r.q_ref_rad = ref_.q_rad;
+    r.tau_cmd_Nm = cmd.tau_Nm;
+    for (int j = 0; j < kNumJoints; ++j) r.tau_meas_Nm[j] = drive_[static_cast<std::size_t>(j)].torque_Nm;
+    if (tdvdc_ != nullptr) r.tde_estimate_Nm = tdvdc_->tdeEstimate_Nm();
+    r.detector_signal = monitor_out_.torque_residual_Nm.cwiseMax(monitor_out_.effectiveness_Nm);
+    r.mode = static_cast<std::uint8_t>(decision_.mode);
+    r.passive = passive_;
+    r.fault_code = static_cast<std::uint16_t>(first_fault_.code);
+    r.fault_joint = static_cast<std::uint8_t>(first_fault_.joint + 1);
+    recorder_->record(r);
+    if (n > 0) recorder_->freeze(params_.flight_post_trigger_records);  // a no-op while one is pending
+  }
+  ++cycle_;
+}
+
+}  // namespace tdvdc::fw

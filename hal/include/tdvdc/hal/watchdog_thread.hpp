@@ -1,0 +1,54 @@
+// The software watchdog's thread: every period it checks a fw::Watchdog against the executive's
+// heartbeat on a PosixClock (absolute deadlines). When the loop stalls for more than
+// watchdog_periods periods, the watchdog calls its fw::WatchdogAction (zero torque + disable to
+// every drive) once, from THIS thread.
+//
+// Priority: a runaway SCHED_FIFO loop starves every thread below it on its CPU, so in production
+// the watchdog must run above the loop's priority (fifo_priority) or on another CPU (cpu).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <thread>
+
+#include "tdvdc/firmware/executive.hpp"
+
+namespace tdvdc::hal {
+
+struct WatchdogThreadOptions {
+  int fifo_priority = 0;  // 0: inherit the creator's policy; else SCHED_FIFO at this priority
+  int cpu = -1;           // -1: no affinity
+};
+
+class WatchdogThread {
+ public:
+  // Validates params (throws std::invalid_argument). heartbeat and action must outlive the thread.
+  WatchdogThread(const fw::ExecutiveParams& params, const std::atomic<std::uint64_t>& heartbeat,
+                 fw::WatchdogAction& action, WatchdogThreadOptions options = {});
+  ~WatchdogThread();  // stop()
+  WatchdogThread(const WatchdogThread&) = delete;
+  WatchdogThread& operator=(const WatchdogThread&) = delete;
+
+  // Starts checking (the first check arms the watchdog with the current heartbeat). Throws
+  // std::logic_error if running, std::system_error if the thread cannot be created.
+  void start();
+  void stop() noexcept;  // returns within about one period
+  [[nodiscard]] bool running() const noexcept { return thread_.joinable(); }
+  [[nodiscard]] bool tripped() const noexcept { return tripped_.load(std::memory_order_acquire); }
+  // Whether the options' priority / affinity were applied inside the thread (false if refused).
+  [[nodiscard]] bool schedulingApplied() const noexcept { return sched_ok_.load(std::memory_order_acquire); }
+
+ private:
+  void loop() noexcept;
+
+  fw::Watchdog watchdog_;
+  std::int64_t period_ns_;
+  const std::atomic<std::uint64_t>& heartbeat_;
+  WatchdogThreadOptions options_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> tripped_{false};
+  std::atomic<bool> sched_ok_{false};
+  std::thread thread_;
+};
+
+}  // namespace tdvdc::hal
