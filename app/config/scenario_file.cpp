@@ -47,6 +47,90 @@ void check(const YamlField& f, F&& fn) {
   }
 }
 
+// ---- fault_monitor, reactions, feasibility -------------------------------------------------------
+// Every key optional (the firmware's defaults otherwise); the consistency rules (a boot timeout
+// longer than the freshness timeout, confirmation counts >= 1, ...) are the firmware's validate().
+
+
+template <class Int>
+std::array<Int, fw::kNumJoints> readJointInts(const YamlField& f, int lo, int hi) {
+  requireSequence(f, fw::kNumJoints);
+  std::array<Int, fw::kNumJoints> out{};
+  for (std::size_t i = 0; i < fw::kNumJoints; ++i) out[i] = static_cast<Int>(readInt(element(f, i), lo, hi));
+  return out;
+}
+
+std::array<bool, fw::kNumJoints> readJointBools(const YamlField& f) {
+  requireSequence(f, fw::kNumJoints);
+  std::array<bool, fw::kNumJoints> out{};
+  for (std::size_t i = 0; i < fw::kNumJoints; ++i) out[i] = readBool(element(f, i));
+  return out;
+}
+
+void readMonitor(const YamlField& m, fw::MonitorParams& p) {
+  requireKeys(m, {"drive_reported", "torque_tracking", "torque_residual_abs_Nm", "torque_residual_rel",
+                  "torque_residual_cycles", "stale_cycles", "boot_timeout_cycles", "actuator_effectiveness",
+                  "effectiveness_window_cycles", "effectiveness_filter_hz", "effectiveness_threshold_Nm",
+                  "effectiveness_cycles", "warmup_cycles", "probe_amplitude_Nm", "probe_response_test",
+                  "probe_window_cycles", "probe_first_harmonic", "probe_learn_time_s", "probe_min_ratio",
+                  "probe_max_boost", "encoder_plausibility", "frozen_cycles", "frozen_confirm_cycles",
+                  "frozen_min_ref_speed_rad_s", "jump_margin_rad"});
+  const auto any = NumberRange::finite();
+  if (auto f = optionalKey(m, "drive_reported")) p.drive_reported = readBool(*f);
+  if (auto f = optionalKey(m, "torque_tracking")) p.torque_tracking = readBool(*f);
+  if (auto f = optionalKey(m, "torque_residual_abs_Nm")) p.torque_residual_abs_Nm = readJointVec(*f, NumberRange::nonNegative());
+  if (auto f = optionalKey(m, "torque_residual_rel")) p.torque_residual_rel = readDouble(*f, any);
+  if (auto f = optionalKey(m, "torque_residual_cycles")) p.torque_residual_cycles = readInt(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "stale_cycles")) p.stale_cycles = readInt(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "boot_timeout_cycles")) p.boot_timeout_cycles = readInt(*f, -100000000, 100000000);
+  if (auto f = optionalKey(m, "actuator_effectiveness")) p.actuator_effectiveness = readBool(*f);
+  if (auto f = optionalKey(m, "effectiveness_window_cycles")) p.effectiveness_window_cycles = readInt(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "effectiveness_filter_hz")) p.effectiveness_filter_hz = readDouble(*f, any);
+  if (auto f = optionalKey(m, "effectiveness_threshold_Nm")) p.effectiveness_threshold_Nm = readJointVec(*f, NumberRange::positive());
+  if (auto f = optionalKey(m, "effectiveness_cycles")) p.effectiveness_cycles = readInt(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "warmup_cycles")) p.warmup_cycles = readInt(*f, -100000000, 100000000);
+  if (auto f = optionalKey(m, "probe_amplitude_Nm")) p.probe_amplitude_Nm = readJointVec(*f, NumberRange::closed(0, 50));
+  if (auto f = optionalKey(m, "probe_response_test")) p.probe_response_test = readJointBools(*f);
+  if (auto f = optionalKey(m, "probe_window_cycles")) p.probe_window_cycles = readInt(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "probe_first_harmonic")) p.probe_first_harmonic = readInt(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "probe_learn_time_s")) p.probe_learn_time_s = readDouble(*f, any);
+  if (auto f = optionalKey(m, "probe_min_ratio")) p.probe_min_ratio = readDouble(*f, any);
+  if (auto f = optionalKey(m, "probe_max_boost")) p.probe_max_boost = readDouble(*f, any);
+  if (auto f = optionalKey(m, "encoder_plausibility")) p.encoder_plausibility = readBool(*f);
+  if (auto f = optionalKey(m, "frozen_cycles")) p.frozen_cycles = readJointInts<int>(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "frozen_confirm_cycles")) p.frozen_confirm_cycles = readInt(*f, -1000000, 1000000);
+  if (auto f = optionalKey(m, "frozen_min_ref_speed_rad_s")) p.frozen_min_ref_speed_rad_s = readDouble(*f, any);
+  if (auto f = optionalKey(m, "jump_margin_rad")) p.jump_margin_rad = readDouble(*f, any);
+  check(m, [&] { fw::validate(p); });
+}
+
+void readReactions(const YamlField& r, fw::ModeParams& p) {
+  requireKeys(r, {"on_actuator_fault", "max_passive", "stop_decel_rad_s2", "max_stop_time_s", "stopped_speed_rad_s"});
+  if (auto f = optionalKey(r, "on_actuator_fault")) {
+    requireSequence(*f, fw::kNumJoints);
+    for (std::size_t i = 0; i < fw::kNumJoints; ++i) {
+      const std::string c = readChoice(element(*f, i), {"continue_if_feasible", "safe_stop"});
+      p.on_actuator_fault[i] = c == "safe_stop" ? fw::ActuatorFaultPolicy::kSafeStop : fw::ActuatorFaultPolicy::kContinueIfFeasible;
+    }
+  }
+  if (auto f = optionalKey(r, "max_passive")) p.max_passive = readInt(*f, -100, 100);
+  if (auto f = optionalKey(r, "stop_decel_rad_s2")) p.stop_decel_rad_s2 = readJointVec(*f, NumberRange::finite());
+  if (auto f = optionalKey(r, "max_stop_time_s")) p.max_stop_time_s = readDouble(*f, NumberRange::finite());
+  if (auto f = optionalKey(r, "stopped_speed_rad_s")) p.stopped_speed_rad_s = readDouble(*f, NumberRange::finite());
+  check(r, [&] { fw::validate(p); });
+}
+
+void readFeasibility(const YamlField& r, fw::FeasibilityParams& p) {
+  requireKeys(r, {"sample_period_s", "min_sigma_m", "max_torque_fraction", "max_passive_drift_rad_s2", "max_passive_effect_m"});
+  const auto any = NumberRange::finite();
+  if (auto f = optionalKey(r, "sample_period_s")) p.sample_period_s = readDouble(*f, any);
+  if (auto f = optionalKey(r, "min_sigma_m")) p.min_sigma_m = readDouble(*f, any);
+  if (auto f = optionalKey(r, "max_torque_fraction")) p.max_torque_fraction = readDouble(*f, any);
+  if (auto f = optionalKey(r, "max_passive_drift_rad_s2")) p.max_passive_drift_rad_s2 = readDouble(*f, any);
+  if (auto f = optionalKey(r, "max_passive_effect_m")) p.max_passive_effect_m = readDouble(*f, any);
+  check(r, [&] { fw::validate(p); });
+}
+
 void readPlant(const YamlField& plant, sim::SimOptions& o) {
   requireKeys(plant, {"preset", "integrator", "substeps", "encoder_counts_per_rev", "encoder_noise_counts",
                       "velocity_from_encoder", "torque_feedback", "noise_seed", "torque_quantum_Nm",
@@ -177,11 +261,17 @@ std::vector<std::string> ControllerSet::names() const {
   return n;
 }
 
+fw::CubicPath scenarioPath(const Scenario& s) {
+  fw::CubicPath path(s.waypoints);
+  path.setRepeats(s.path_repeats);
+  return path;
+}
+
 Scenario parseScenario(const std::string& yaml_text, const std::string& source_name, const std::string& base_dir) {
   const YamlField root = parseYamlText(yaml_text, source_name);
   requireKeys(root, {"name", "description", "period_s", "duration_s", "models", "plant", "disturbance",
-                     "initial_offset_rad", "trajectory", "task", "faults", "fault_handling", "lambda_per_s",
-                     "velocity_filter_hz", "controllers"});
+                     "initial_offset_rad", "trajectory", "task", "faults", "fault_handling", "fault_monitor",
+                     "reactions", "feasibility", "lambda_per_s", "velocity_filter_hz", "controllers"});
   Scenario s;
   s.source_path = source_name;
   s.name = readString(requireKey(root, "name"));
@@ -208,6 +298,11 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   s.sim.disturbance = dist == "none" ? sim::Disturbance::kNone : sim::Disturbance::kPaperEq33;
   s.sim.faults = readFaults(requireKey(root, "faults"));
   if (auto f = optionalKey(root, "fault_handling")) s.fault_handling = readChoice(*f, {"known_instant", "monitor"});
+  s.monitor.period_s = s.period_s;
+  s.modes.period_s = s.period_s;
+  if (auto f = optionalKey(root, "fault_monitor")) readMonitor(*f, s.monitor);
+  if (auto f = optionalKey(root, "reactions")) readReactions(*f, s.modes);
+  if (auto f = optionalKey(root, "feasibility")) readFeasibility(*f, s.feasibility);
   for (std::size_t i = 0; i < s.sim.faults.size(); ++i) {
     if (s.sim.faults[i].at_s > s.duration_s) {
       fail(element(requireKey(root, "faults"), i), "at_s " + formatNumber(s.sim.faults[i].at_s) + " s is after the end",
@@ -219,7 +314,8 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   s.initial_offset_rad = readJointVec(requireKey(root, "initial_offset_rad"), NumberRange::closed(-0.5, 0.5));
 
   const YamlField traj = requireKey(root, "trajectory");
-  requireKeys(traj, {"flange_orientation_W", "ik_branch_guess_rad", "waypoints"});
+  requireKeys(traj, {"flange_orientation_W", "ik_branch_guess_rad", "waypoints", "repeat"});
+  if (auto f = optionalKey(traj, "repeat")) s.path_repeats = readInt(*f, 1, 100000);
   s.flange_orientation_W = readMatrix3(requireKey(traj, "flange_orientation_W"), NumberRange::closed(-1, 1));
   s.ik_branch_guess_rad = readJointVec(requireKey(traj, "ik_branch_guess_rad"), NumberRange::closed(-7, 7));
   const YamlField wps = requireKey(traj, "waypoints");
@@ -250,7 +346,7 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   s.task.acceleration_filter_hz = readDouble(requireKey(task, "acceleration_filter_hz"), NumberRange::nonNegative());
   // The path, its reachability along one IK branch and the task gains, checked now, not mid-run.
   check(traj, [&] {
-    const fw::CubicPath path(s.waypoints);
+    const fw::CubicPath path = scenarioPath(s);
     fw::CartesianTask(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
   });
 

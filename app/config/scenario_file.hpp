@@ -44,6 +44,7 @@ struct Scenario {
   sim::SimOptions sim;  // includes the faults and the disturbance
   fw::JointVec initial_offset_rad = fw::JointVec::Zero();
   std::vector<fw::Waypoint> waypoints;
+  int path_repeats = 1;  // trajectory.repeat: a closed path run this many times
   fw::Mat3 flange_orientation_W = fw::Mat3::Identity();
   fw::JointVec ik_branch_guess_rad = fw::JointVec::Zero();
   fw::CartesianTaskParams task;
@@ -62,6 +63,9 @@ struct Scenario {
   fw::FeasibilityParams feasibility;
   ControllerSet controllers;
 };
+
+// The scenario's Cartesian path (its waypoints, repeated path_repeats times).
+fw::CubicPath scenarioPath(const Scenario& s);
 
 // Throws ConfigError naming the file, key, value and what is allowed. Model paths are relative
 // to the scenario file's directory.

@@ -15,7 +15,7 @@ namespace tdvdc::app {
 
 namespace {
 
-struct Case {
+struct Job {
   int joint = 0;  // 0: fault-free
   sim::FaultKind kind = sim::FaultKind::kActuatorDeadReported;
   bool torque_feedback = true;
@@ -37,25 +37,59 @@ std::string reactionOf(const RunMetrics& m) {
   return "none";
 }
 
+FaultCase judge(const Job& c, double period_s, double envelope_m) {
+  const RunMetrics& m = c.m;
+  FaultCase r;
+  r.joint = c.joint;
+  r.kind = c.joint > 0 ? sim::toString(c.kind) : "none";
+  r.torque_feedback = c.torque_feedback;
+  r.t_fault_s = c.t_fault_s;
+  r.error = c.error;
+  const bool is_fault = c.joint > 0;
+  const bool any = m.detected_at_s >= 0.0;
+  r.detected = is_fault && any && m.detected_at_s >= c.t_fault_s - 1e-9;
+  r.false_detection = any && !r.detected;
+  r.detector = any ? detectorOf(m.detected_code) : "-";
+  r.detection_latency_cycles = r.detected ? std::lround((m.detected_at_s - c.t_fault_s) / period_s) : -1;
+  r.fault_code = m.detected_code;
+  r.reaction = reactionOf(m);
+  r.post_fault_cart_rmse_m = m.post_fault_cart_rmse_m;
+  r.max_cart_err_m = m.post_fault_cart_max_m;
+  r.stop_cause = m.stop_cause;
+  r.infeasible_reason = m.infeasible_reason;
+  r.drift_after_stop_m = m.max_drift_after_stop_m;
+  // A stop counts when the arm is at rest within the 500 ms UR promises for its own stops
+  // (measured from the cycle the stop began; braking starts in that cycle).
+  r.stop_time_s = m.stop_started_at_s >= 0.0 && m.stopped_at_s >= 0.0 ? m.stopped_at_s - m.stop_started_at_s : -1.0;
+  if (!c.error.empty() || !m.finite) {
+    r.outcome = "lost";
+  } else if (r.reaction == "safe_stop") {
+    r.outcome = r.stop_time_s >= 0.0 && r.stop_time_s <= 0.5 + 1e-9 ? "stopped" : "lost";
+  } else {
+    r.outcome = m.post_fault_cart_max_m <= envelope_m || !is_fault ? "tracking" : "lost";
+  }
+  return r;
+}
+
 }  // namespace
 
-int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
+std::vector<FaultCase> computeFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   if (!base.controllers.td_vdc) throw std::invalid_argument("fault-matrix: the scenario must list td_vdc");
-  std::vector<Case> cases;
+  std::vector<Job> jobs;
   for (bool tf : {true, false}) {
-    Case clean;
+    Job clean;
     clean.torque_feedback = tf;
-    cases.push_back(clean);
+    jobs.push_back(clean);
     for (int j = 1; j <= fw::kNumJoints; ++j) {
       for (sim::FaultKind k : {sim::FaultKind::kActuatorDeadReported, sim::FaultKind::kActuatorDeadSilent,
                                sim::FaultKind::kDriveSilent, sim::FaultKind::kEncoderFrozen, sim::FaultKind::kTorqueCapped}) {
         for (double t : o.fault_times_s) {
-          Case c;
+          Job c;
           c.joint = j;
           c.kind = k;
           c.torque_feedback = tf;
           c.t_fault_s = t;
-          cases.push_back(c);
+          jobs.push_back(c);
         }
       }
     }
@@ -64,8 +98,8 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   std::vector<std::thread> pool;
   for (unsigned w = 0; w < workers; ++w) {
     pool.emplace_back([&, w] {
-      for (std::size_t i = w; i < cases.size(); i += workers) {
-        Case& c = cases[i];
+      for (std::size_t i = w; i < jobs.size(); i += workers) {
+        Job& c = jobs[i];
         config::Scenario s = base;
         s.fault_handling = "monitor";
         s.detector_d = true;
@@ -88,58 +122,54 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
     });
   }
   for (auto& t : pool) t.join();
+  std::vector<FaultCase> cases;
+  cases.reserve(jobs.size());
+  for (const Job& j : jobs) cases.push_back(judge(j, base.period_s, o.envelope_m));
+  return cases;
+}
 
+FaultMatrixSummary summarize(const std::vector<FaultCase>& cases) {
+  FaultMatrixSummary s;
+  s.cases = static_cast<int>(cases.size());
+  for (const FaultCase& c : cases) {
+    if (c.joint > 0) ++s.faults;
+    if (c.detected) ++s.detected;
+    if (c.false_detection) ++s.false_detections;
+    if (c.outcome == "lost") ++s.lost;
+  }
+  return s;
+}
+
+int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
+  const std::vector<FaultCase> cases = computeFaultMatrix(base, o);
   std::filesystem::create_directories(o.out_dir);
   const std::string path = o.out_dir + "/fault_matrix.json";
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
-  int n_faults = 0, detected = 0, false_detections = 0, lost = 0;
   std::printf("%5s %-24s %6s %7s %8s %8s %-26s %-13s %-9s %11s %11s %9s %-16s\n", "joint", "kind", "torque", "t_f [s]",
               "detected", "latency", "code", "reaction", "outcome", "post [mm]", "max [mm]", "stop [s]", "infeasible");
   f << "{\"scenario\": \"" << base.name << "\", \"cases\": [";
   for (std::size_t i = 0; i < cases.size(); ++i) {
-    const Case& c = cases[i];
-    const RunMetrics& m = c.m;
-    const bool is_fault = c.joint > 0;
-    const bool det = m.detected_at_s >= 0.0 && (!is_fault || m.detected_at_s >= c.t_fault_s - 1e-9);
-    const long latency = det && is_fault ? std::lround((m.detected_at_s - c.t_fault_s) / base.period_s) : -1;
-    const std::string reaction = reactionOf(m);
-    std::string outcome;
-    // A stop counts when the arm is at rest within the 500 ms UR promises for its own stops
-    // (measured from the cycle the stop began; braking starts in that cycle).
-    const double stop_time_s = m.stop_started_at_s >= 0.0 && m.stopped_at_s >= 0.0 ? m.stopped_at_s - m.stop_started_at_s : -1.0;
-    if (!c.error.empty() || !m.finite) {
-      outcome = "lost";
-    } else if (reaction == "safe_stop") {
-      outcome = stop_time_s >= 0.0 && stop_time_s <= 0.5 + 1e-9 ? "stopped" : "lost";
-    } else {
-      outcome = m.post_fault_cart_max_m <= o.envelope_m || !is_fault ? "tracking" : "lost";
-    }
-    if (is_fault) {
-      ++n_faults;
-      if (det) ++detected;
-    } else if (m.detected_at_s >= 0.0) {
-      ++false_detections;
-    }
-    if (outcome == "lost") ++lost;
-    const char* kind = is_fault ? sim::toString(c.kind) : "none";
-    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %-13s %-9s %11.4f %11.4f %9.3f %-16s\n", c.joint, kind,
-                c.torque_feedback ? "yes" : "no", c.t_fault_s, det ? "yes" : "no", latency, m.detected_code.c_str(),
-                reaction.c_str(), outcome.c_str(), 1e3 * m.post_fault_cart_rmse_m, 1e3 * m.post_fault_cart_max_m, stop_time_s,
-                m.infeasible_reason.c_str());
-    f << (i ? "," : "") << "\n  {\"joint\": " << c.joint << ", \"kind\": \"" << kind << "\", \"torque_feedback\": "
+    const FaultCase& c = cases[i];
+    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %-13s %-9s %11.4f %11.4f %9.3f %-16s\n", c.joint, c.kind.c_str(),
+                c.torque_feedback ? "yes" : "no", c.t_fault_s, c.detected ? "yes" : "no", c.detection_latency_cycles,
+                c.fault_code.c_str(), c.reaction.c_str(), c.outcome.c_str(), 1e3 * c.post_fault_cart_rmse_m,
+                1e3 * c.max_cart_err_m, c.stop_time_s, c.infeasible_reason.c_str());
+    if (!c.error.empty()) std::printf("      error: %s\n", c.error.c_str());
+    f << (i ? "," : "") << "\n  {\"joint\": " << c.joint << ", \"kind\": \"" << c.kind << "\", \"torque_feedback\": "
       << (c.torque_feedback ? "true" : "false") << ", \"t_fault_s\": " << c.t_fault_s << ", \"detected\": "
-      << (det ? "true" : "false") << ", \"detector\": \"" << (det ? detectorOf(m.detected_code) : "-")
-      << "\", \"detection_latency_cycles\": " << latency << ", \"fault_code\": \"" << m.detected_code
-      << "\", \"reaction\": \"" << reaction << "\", \"outcome\": \"" << outcome << "\", \"post_fault_cart_rmse_m\": "
-      << m.post_fault_cart_rmse_m << ", \"max_cart_err_m\": " << m.post_fault_cart_max_m << ", \"stop_cause\": \""
-      << m.stop_cause << "\", \"infeasible_reason\": \"" << m.infeasible_reason << "\", \"stop_time_s\": " << stop_time_s
-      << ", \"drift_after_stop_m\": " << m.max_drift_after_stop_m << "}";
+      << (c.detected ? "true" : "false") << ", \"detector\": \"" << (c.detected ? c.detector : "-")
+      << "\", \"detection_latency_cycles\": " << c.detection_latency_cycles << ", \"fault_code\": \"" << c.fault_code
+      << "\", \"reaction\": \"" << c.reaction << "\", \"outcome\": \"" << c.outcome << "\", \"post_fault_cart_rmse_m\": "
+      << c.post_fault_cart_rmse_m << ", \"max_cart_err_m\": " << c.max_cart_err_m << ", \"stop_cause\": \"" << c.stop_cause
+      << "\", \"infeasible_reason\": \"" << c.infeasible_reason << "\", \"stop_time_s\": " << c.stop_time_s
+      << ", \"drift_after_stop_m\": " << c.drift_after_stop_m << "}";
   }
-  f << "\n], \"summary\": {\"cases\": " << cases.size() << ", \"faults\": " << n_faults << ", \"detected\": " << detected
-    << ", \"false_detections\": " << false_detections << ", \"lost\": " << lost << "}}\n";
-  std::printf("\n%zu cases (%d with a fault): %d detected, %d false detections, %d lost; wrote %s\n", cases.size(), n_faults,
-              detected, false_detections, lost, path.c_str());
+  const FaultMatrixSummary s = summarize(cases);
+  f << "\n], \"summary\": {\"cases\": " << s.cases << ", \"faults\": " << s.faults << ", \"detected\": " << s.detected
+    << ", \"false_detections\": " << s.false_detections << ", \"lost\": " << s.lost << "}}\n";
+  std::printf("\n%d cases (%d with a fault): %d detected, %d false detections, %d lost; wrote %s\n", s.cases, s.faults,
+              s.detected, s.false_detections, s.lost, path.c_str());
   return 0;
 }
 

@@ -40,7 +40,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
 
   std::unique_ptr<fw::Controller> ctl = makeController(s, name);
   sim::SimulatedDrives drives(s.plant_model, s.sim);
-  const fw::CubicPath path(s.waypoints);
+  const fw::CubicPath path = config::scenarioPath(s);
   fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
   const fw::Chain plant_chain = fw::makeChain(s.plant_model);
   const double T = s.period_s;
@@ -122,6 +122,8 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
         m.detected_joint = first.joint + 1;
       }
       m.final_mode = fw::modeName(cycle.mode());
+      m.min_probe_ratio = std::min(m.min_probe_ratio, cycle.monitorOutput().probe_ratio.minCoeff());
+      m.max_probe_boost = std::max(m.max_probe_boost, cycle.monitorOutput().probe_boost.maxCoeff());
       if (cycle.decision().safe_stop_started) {
         stop_cycle = k;
         m.stop_started_at_s = t;

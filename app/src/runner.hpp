@@ -40,6 +40,9 @@ struct RunMetrics {
   std::string infeasible_reason = "none";  // for stop_cause task_infeasible: which test failed
   double stopped_at_s = -1.0;
   double max_drift_after_stop_m = 0.0;
+  // Detector d's probe, over the run (margins to its thresholds on a fault-free run).
+  double min_probe_ratio = 1.0;
+  double max_probe_boost = 1.0;
 };
 
 // Decimated time series (every `record_every` cycles).

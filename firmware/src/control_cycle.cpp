@@ -107,6 +107,7 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     mi.tau_cmd_Nm = out_.tau_Nm;
     mi.qd_ref_rad_s = ref_.qd_rad_s;
     mi.passive = passive_;
+    mi.saturated = out_.saturated;
     if (tdvdc_ != nullptr) {
       mi.tde_estimate_Nm = tdvdc_->tdeEstimate_Nm();
       mi.tde_valid = true;

@@ -226,7 +226,13 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
         }
         probe_sum_[k] = sum;
       }
-      if (probe_filled_[k] < params_.probe_window_cycles) ++probe_filled_[k];
+      // A clamped command clips the probe too: judge (and learn from) whole unclamped windows only.
+      if (inMask(in.saturated, j)) {
+        probe_filled_[k] = 0;
+        probe_count_[k] = 0;
+      } else if (probe_filled_[k] < params_.probe_window_cycles) {
+        ++probe_filled_[k];
+      }
       if (probe_filled_[k] >= params_.probe_window_cycles && cycle_ >= static_cast<std::uint64_t>(params_.warmup_cycles)) {
         // Over a whole window the probe A sin() demodulates to exactly (N A / 2, 0).
         const double p_amp = 0.5 * static_cast<double>(N) * params_.probe_amplitude_Nm[j];

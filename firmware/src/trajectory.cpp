@@ -1,5 +1,6 @@
 #include "tdvdc/firmware/trajectory.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -41,8 +42,30 @@ void CubicPath::finish() {
   }
 }
 
+void CubicPath::setRepeats(int repeats) {
+  if (repeats < 1 || repeats > 100000) {
+    throw std::invalid_argument("trajectory repeat = " + std::to_string(repeats) + " is not allowed: expected an integer in [1, 100000]");
+  }
+  if (repeats > 1 && (wp_[static_cast<std::size_t>(n_ - 1)].p_W_m - wp_[0].p_W_m).norm() > 1e-9) {
+    throw std::invalid_argument("trajectory repeat = " + std::to_string(repeats) +
+                                " needs a closed path: the last waypoint must be the first (the cycle starts where it ended)");
+  }
+  repeats_ = repeats;
+}
+
+double CubicPath::endTime() const noexcept {
+  return wp_[0].t_s + static_cast<double>(repeats_) * (wp_[static_cast<std::size_t>(n_ - 1)].t_s - wp_[0].t_s);
+}
+
 PathSample CubicPath::sample(double t_s) const noexcept {
   PathSample out;
+  if (repeats_ > 1 && n_ >= 2 && t_s > wp_[0].t_s) {
+    // A closed path run `repeats_` times: fold t into the first cycle (the ends are at rest, so
+    // the joins are smooth); after the last cycle, hold the end.
+    const double cycle = wp_[static_cast<std::size_t>(n_ - 1)].t_s - wp_[0].t_s;
+    const double k = std::floor((t_s - wp_[0].t_s) / cycle);
+    if (k < static_cast<double>(repeats_)) t_s -= k * cycle;
+  }
   if (n_ < 2 || t_s <= wp_[0].t_s) {
     out.p_W_m = wp_[0].p_W_m;
     return out;  // holding the start (its velocity is the start of segment 1)

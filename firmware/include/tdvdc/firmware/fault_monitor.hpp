@@ -58,6 +58,7 @@ struct MonitorInput {
   JointVec tde_estimate_Nm = JointVec::Zero();  // the controller's H_hat this cycle (detector d)
   bool tde_valid = false;                       // false: the controller has no TDE (d is off)
   JointMask passive = kNoJoints;             // joints already known passive (not re-reported)
+  JointMask saturated = kNoJoints;           // joints whose command was clamped this cycle (d's probe waits)
 };
 
 struct MonitorParams {
@@ -162,7 +163,7 @@ class FaultMonitor {
   std::array<std::array<std::array<double, 4>, kMaxProbeWindow>, kNumJoints> probe_ring_{};
   std::array<std::array<double, 4>, kNumJoints> probe_sum_{};
   std::array<double, kNumJoints> g0_re_{}, g0_im_{};
-  std::array<int, kNumJoints> probe_filled_{};
+  std::array<int, kNumJoints> probe_filled_{};  // cycles in the window since the last saturated one
   std::array<bool, kNumJoints> g0_known_{};
   std::array<double, kNumJoints> boost0_{};
   std::array<int, kNumJoints> probe_count_{};

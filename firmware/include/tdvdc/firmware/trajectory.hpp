@@ -45,7 +45,12 @@ class CubicPath {
   [[nodiscard]] int size() const noexcept { return n_; }
   [[nodiscard]] const Waypoint& waypoint(int i) const noexcept { return wp_[static_cast<std::size_t>(i)]; }
   [[nodiscard]] double startTime() const noexcept { return wp_[0].t_s; }
-  [[nodiscard]] double endTime() const noexcept { return wp_[static_cast<std::size_t>(n_ - 1)].t_s; }
+  // The end of the last cycle (the last waypoint's time when the path runs once).
+  [[nodiscard]] double endTime() const noexcept;
+  // Runs a closed path (last waypoint = first) `repeats` times back to back: a cyclic task.
+  // Throws std::invalid_argument for repeats outside [1, 100000] or an open path with repeats > 1.
+  void setRepeats(int repeats);
+  [[nodiscard]] int repeats() const noexcept { return repeats_; }
 
  private:
   void add(const Waypoint& w);
@@ -53,6 +58,7 @@ class CubicPath {
   std::array<Waypoint, kMaxWaypoints> wp_{};
   std::array<std::array<Vec3, 4>, kMaxWaypoints> coeff_{};  // per segment ending at waypoint k
   int n_ = 0;
+  int repeats_ = 1;
 };
 
 }  // namespace tdvdc::fw
