@@ -8,7 +8,7 @@ target_include_directories(tdvdc_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tdvdc_config PUBLIC firmware sim_hal PRIVATE yaml-cpp tdvdc_warnings)
 
 # The simulated-time runs behind `tdvdc scenario` and `tdvdc tune` (tests use them too).
-add_library(tdvdc_app src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/telemetry_log.cpp)
+add_library(tdvdc_app src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/monitor_bench.cpp src/telemetry_log.cpp)
 target_include_directories(tdvdc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tdvdc_app PUBLIC tdvdc_config sim_hal firmware Threads::Threads PRIVATE tdvdc_warnings)
 

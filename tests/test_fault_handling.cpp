@@ -5,14 +5,18 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <filesystem>
 #include <iterator>
+#include <unistd.h>
 
 #include "config/config_error.hpp"
 #include "config/scenario_file.hpp"
 #include "fault_matrix.hpp"
 #include "runner.hpp"
+#include "tdvdc/firmware/task_feasibility.hpp"
 #include "test_support.hpp"
 
 namespace tdvdc {
@@ -165,6 +169,104 @@ TEST(FaultHandlingFile, InconsistentThresholdsAreRefusedWithKeyAndRange) {
   EXPECT_THAT(refusal("reactions: {max_stop_time_s: 0.6}\n"), HasSubstr("max_stop_time_s = 0.6"));
   EXPECT_THAT(refusal("feasibility: {max_torque_fraction: -1}\n"), HasSubstr("max_torque_fraction = -1"));
   EXPECT_EQ(refusal("fault_monitor: {probe_amplitude_Nm: [0, 0, 0, 4, 4, 4]}\nreactions: {max_passive: 1}\n"), "accepted");
+}
+
+}  // namespace
+}  // namespace tdvdc
+
+namespace tdvdc {
+namespace {
+
+TEST(FaultHandling, FlightRecorderIsWrittenOnTheFault) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
+  const std::string dir = ::testing::TempDir() + "/tdvdc_flight_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  const app::RunResult r = app::runController(s, "td_vdc", 1000, dir);
+  ASSERT_EQ(r.metrics.flight_files.size(), 1u);
+  std::ifstream f(r.metrics.flight_files[0]);
+  std::string line;
+  std::getline(f, line);
+  EXPECT_THAT(line, HasSubstr("fault_code"));
+  long rows = 0;
+  double t_first = -1.0, t_last = -1.0;
+  bool fault_row = false;
+  while (std::getline(f, line)) {
+    const auto c1 = line.find(',');
+    const double t = std::stod(line.substr(c1 + 1));
+    if (t_first < 0.0) t_first = t;
+    t_last = t;
+    fault_row = fault_row || line.find(",513,5") != std::string::npos;  // 0x201 drive_reported_fault, joint 5
+    ++rows;
+  }
+  std::printf("flight recorder: %ld rows, %.4f .. %.4f s\n", rows, t_first, t_last);
+  EXPECT_EQ(rows, 25000);                 // 2.5 s at 10 kHz: 2 s before the fault, 0.5 s after
+  EXPECT_NEAR(t_last - 2.0, 0.5, 2e-3);   // the fault at 2 s, then the aftermath
+  EXPECT_LE(t_first, 2.0 - 1.99);         // >= 2 s of history before it
+  EXPECT_TRUE(fault_row);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace tdvdc
+
+namespace tdvdc {
+namespace {
+
+TEST(TaskFeasibility, OnThePaperPathOnlyTheWristsCanGoPassive) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  const fw::CubicPath path = config::scenarioPath(s);
+  const fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+  const fw::TaskFeasibility f(s.nominal_model, task, s.duration_s, s.feasibility);
+  for (double t : {0.5, 2.0, 3.5, 5.0, 7.9}) {
+    SCOPED_TRACE(t);
+    fw::InfeasibleReason why = fw::InfeasibleReason::kNone;
+    EXPECT_TRUE(f.feasible(fw::kNoJoints, t, &why));
+    // Joint 5 holds no load and the path never moves it; joint 6's axis runs through the flange.
+    EXPECT_TRUE(f.feasible(1u << 4, t, &why)) << fw::reasonName(why);
+    EXPECT_TRUE(f.feasible(1u << 5, t, &why)) << fw::reasonName(why);
+    EXPECT_NEAR(f.margins(5, t).passive_effect_m, 0.0, 1e-9);
+    // The base must turn for the rest of the path (in the final hold it has nothing left to do
+    // and carries no gravity load); the shoulder, elbow and wrist 1 carry load.
+    EXPECT_EQ(f.feasible(1u << 0, t, &why), t > 6.0) << fw::reasonName(why);
+    EXPECT_FALSE(f.feasible(1u << 1, t, &why));
+    EXPECT_FALSE(f.feasible(1u << 2, t, &why));
+    EXPECT_EQ(why, fw::InfeasibleReason::kPassiveLoad);
+    EXPECT_FALSE(f.feasible(1u << 3, t, &why));
+    EXPECT_FALSE(f.feasible((1u << 4) | (1u << 5), t, &why));
+    EXPECT_EQ(why, fw::InfeasibleReason::kTooManyPassive);
+  }
+  // The margins are worst cases over the remaining path: they can only relax as time goes on.
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_LE(f.margins(j, 5.0).passive_drift_rad_s2, f.margins(j, 0.5).passive_drift_rad_s2 + 1e-12);
+    EXPECT_GE(f.margins(j, 5.0).sigma_min_m, f.margins(j, 0.5).sigma_min_m - 1e-12);
+  }
+}
+
+TEST(TaskFeasibility, BadParametersAreRefused) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  const fw::CubicPath path = config::scenarioPath(s);
+  const fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+  fw::FeasibilityParams p;
+  p.max_torque_fraction = 1.5;
+  EXPECT_THROW(fw::TaskFeasibility(s.nominal_model, task, 8.0, p), std::invalid_argument);
+  p = {};
+  p.min_sigma_m = std::nan("");
+  EXPECT_THROW(fw::TaskFeasibility(s.nominal_model, task, 8.0, p), std::invalid_argument);
+  EXPECT_THROW(fw::TaskFeasibility(s.nominal_model, task, 0.0, fw::FeasibilityParams{}), std::invalid_argument);
+}
+
+TEST(CubicPath, RepeatNeedsAClosedPathAndFoldsTime) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  fw::CubicPath p(s.waypoints);
+  p.setRepeats(3);
+  EXPECT_DOUBLE_EQ(p.endTime(), 18.0);
+  EXPECT_TRUE((p.sample(7.3).p_W_m - p.sample(1.3).p_W_m).norm() < 1e-12);
+  EXPECT_TRUE((p.sample(19.0).p_W_m - p.sample(6.0).p_W_m).norm() < 1e-12);  // holds the end after
+  std::vector<fw::Waypoint> open(s.waypoints.begin(), s.waypoints.end() - 1);
+  open.back().v_W_m_s.setZero();
+  fw::CubicPath q(open);
+  EXPECT_THROW(q.setRepeats(2), std::invalid_argument);
+  EXPECT_THROW(p.setRepeats(0), std::invalid_argument);
 }
 
 }  // namespace

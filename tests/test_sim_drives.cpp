@@ -320,6 +320,74 @@ TEST(SimDrives, BadOptionsAreRefusedWithKeyAndValue) {
   o = sim::SimOptions::ideal();
   o.payload.mass_kg = 1.0;  // with a zero inertia tensor
   EXPECT_THAT(refusal(o), HasSubstr("payload.inertia_kgm2"));
+  o = sim::SimOptions::ideal();
+  o.brake_engage_delay_s = 0.03;  // UR: braking starts within 24 ms
+  EXPECT_THAT(refusal(o), HasSubstr("brake_engage_delay_s = 0.03"));
+}
+
+// ---- holding brakes ----------------------------------------------------------------------------
+
+// Every drive disabled from the loaded pose; `brake` joints braked. Returns the plant positions
+// and the cycle at which each joint's brake bit (truth) came on.
+struct BrakeRun {
+  fw::JointVec q_after_1s;
+  fw::JointVec qd_after_1s;
+  std::array<long, 6> bit_cycle{-1, -1, -1, -1, -1, -1};
+};
+
+BrakeRun dropWithBrakes(sim::SimOptions o, fw::JointMask brake) {
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  hal::BusFeedback fb;
+  drives.reset(test::loadedPose(), fw::JointVec::Zero(), fb);
+  BrakeRun r;
+  hal::BusCommands c;
+  for (std::size_t j = 0; j < 6; ++j) c.drive[j] = {0.0, false, false, fw::inMask(brake, static_cast<int>(j))};
+  for (long k = 0; k < 10000; ++k) {
+    drives.cycle(c, fb);
+    for (std::size_t j = 0; j < 6; ++j) {
+      if (drives.truth()[j].braked && r.bit_cycle[j] < 0) r.bit_cycle[j] = k;
+    }
+  }
+  r.q_after_1s = drives.plant().position();
+  r.qd_after_1s = drives.plant().velocity();
+  return r;
+}
+
+TEST(SimDrives, BrakesHoldADisabledArmAndUnbrakedJointsFall) {
+  for (sim::SimOptions o : {sim::SimOptions::ideal(), sim::SimOptions::realistic()}) {
+    SCOPED_TRACE(sim::toString(o.integrator));
+    const BrakeRun free = dropWithBrakes(o, fw::kNoJoints);
+    EXPECT_GT(std::abs(free.q_after_1s[1] - test::loadedPose()[1]), 0.5) << "the unbraked shoulder falls";
+    const BrakeRun held = dropWithBrakes(o, 0x3F);
+    const auto delay = static_cast<long>(std::llround(o.brake_engage_delay_s / o.period_s));
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_EQ(held.bit_cycle[static_cast<std::size_t>(j)], delay + o.transport_delay_cycles)
+          << "the brake bites after its engage delay (and the command's transport delay)";
+      // What it moved in the 10 ms before the brake bit, and no more.
+      EXPECT_LT(std::abs(held.q_after_1s[j] - test::loadedPose()[j]), 0.02) << j;
+      EXPECT_LT(std::abs(held.qd_after_1s[j]), 1e-3) << j;
+    }
+  }
+}
+
+TEST(SimDrives, SilentDriveBrakesItselfAfterItsLinkTimeout) {
+  sim::SimOptions o = withFault(sim::FaultKind::kDriveSilent, 2);
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  hal::BusFeedback fb;
+  drives.reset(test::loadedPose(), fw::JointVec::Zero(), fb);
+  hal::BusCommands c;
+  const fw::Chain chain = fw::makeChain(test::cb3Model());
+  fw::JointVec g;
+  fw::gravityTorques(chain, test::loadedPose(), g);
+  for (std::size_t j = 0; j < 6; ++j) c.drive[j] = {g[static_cast<int>(j)], true, false, false};
+  long braked_at = -1;
+  for (long k = 0; k < kFaultCycle + 2000; ++k) {
+    drives.cycle(c, fb);
+    if (braked_at < 0 && drives.truth()[1].braked) braked_at = k;
+  }
+  const long expected = kFaultCycle + o.drive_silent_timeout_cycles + std::llround(o.brake_engage_delay_s / o.period_s);
+  EXPECT_NEAR(static_cast<double>(braked_at), static_cast<double>(expected), 2.0);
+  EXPECT_LT(std::abs(drives.plant().velocity()[1]), 1e-3);
 }
 
 }  // namespace

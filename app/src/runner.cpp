@@ -12,6 +12,7 @@
 #include "tdvdc/firmware/filters.hpp"
 #include "tdvdc/firmware/mode_machine.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
+#include "flight_recorder_writer.hpp"
 
 namespace tdvdc::app {
 
@@ -32,7 +33,7 @@ bool isDead(sim::FaultKind k) {
 
 }  // namespace
 
-RunResult runController(const config::Scenario& s, const std::string& name, int record_every) {
+RunResult runController(const config::Scenario& s, const std::string& name, int record_every, const std::string& flight_dir) {
   RunResult result;
   result.controller = name;
   RunMetrics& m = result.metrics;
@@ -74,7 +75,13 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   fw::ControlCycleParams cycle_params;
   cycle_params.period_s = T;
   cycle_params.velocity_filter_hz = s.velocity_filter_hz;
-  fw::ControlCycle cycle(*ctl, task, monitor.get(), modes.get(), feasibility.get(), nullptr, cycle_params);
+  std::unique_ptr<fw::FlightRecorder> recorder;
+  std::unique_ptr<FlightRecorderWriter> writer;
+  if (use_monitor && !flight_dir.empty()) {
+    recorder = std::make_unique<fw::FlightRecorder>(static_cast<std::size_t>(std::llround(2.5 / T)));
+    writer = std::make_unique<FlightRecorderWriter>(*recorder, flight_dir);
+  }
+  fw::ControlCycle cycle(*ctl, task, monitor.get(), modes.get(), feasibility.get(), recorder.get(), cycle_params);
   const long fault_cycle = m.fault_time_s < 0.0 ? steps : static_cast<long>(std::llround(m.fault_time_s / T));
 
   const fw::JointVec q0 = task.startJoints() + s.initial_offset_rad;
@@ -221,6 +228,13 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   const long tc_cycle = m.converged ? last_above + 1 : 0;
   for (long i = tc_cycle; i < n; ++i) {
     m.max_active_err_after_tc_rad = std::max(m.max_active_err_after_tc_rad, active_err[static_cast<std::size_t>(i)]);
+  }
+  if (writer) {
+    // stop() still writes a recorder frozen at that moment. A fault in the last
+    // flight_post_trigger_records cycles of the run leaves its freeze pending: no file.
+    writer->stop();
+    if (!writer->lastError().empty()) throw std::runtime_error("flight recorder: " + writer->lastError());
+    for (const auto& f : writer->files()) m.flight_files.push_back(f.string());
   }
   // The arm is at rest from the first cycle after which every joint stays slower than
   // kRestSpeed until the end of the run.

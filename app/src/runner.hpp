@@ -33,6 +33,7 @@ struct RunMetrics {
   std::string detected_code = "none";
   int detected_joint = 0;              // 1-based, 0 = none
   std::string final_mode = "fully_actuated";
+  std::vector<std::string> flight_files;  // flight-recorder CSVs written (with a flight_dir)
   // Safe stop (monitor only): when it began, why, when the arm was at rest (every joint slower
   // than 0.01 rad/s from then to the end; < 0: never), and how far the flange moved after it began.
   double stop_started_at_s = -1.0;
@@ -59,7 +60,10 @@ struct RunResult {
   RunSeries series;
 };
 
-// Throws std::invalid_argument for a controller the scenario does not list.
-RunResult runController(const config::Scenario& scenario, const std::string& controller, int record_every = 10);
+// Throws std::invalid_argument for a controller the scenario does not list. With
+// fault_handling monitor and a flight_dir, the flight recorder (2.5 s of cycles) is fed every
+// cycle and written to <flight_dir>/flight_<n>.csv by its writer thread on each fault.
+RunResult runController(const config::Scenario& scenario, const std::string& controller, int record_every = 10,
+                        const std::string& flight_dir = "");
 
 }  // namespace tdvdc::app

@@ -83,6 +83,12 @@ FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
   alpha_effectiveness_ = lowPassGain(params_.effectiveness_filter_hz, params_.period_s);
   static_assert(kMaxProbeWindow == kMaxProbeWindowCycles);
   probe_learn_alpha_ = std::min(1.0, params_.period_s / params_.probe_learn_time_s);
+  // The probe's phases are multiples of 2 pi / N: one table, no trigonometry per cycle.
+  for (int i = 0; i < params_.probe_window_cycles; ++i) {
+    const double phase = kTwoPi * static_cast<double>(i) / static_cast<double>(params_.probe_window_cycles);
+    sin_table_[static_cast<std::size_t>(i)] = std::sin(phase);
+    cos_table_[static_cast<std::size_t>(i)] = std::cos(phase);
+  }
   reset();
 }
 
@@ -120,8 +126,7 @@ void FaultMonitor::probeTorques(JointVec& tau_Nm) const noexcept {
     if (params_.probe_amplitude_Nm[j] <= 0.0) continue;
     // Integer harmonics of the window: the phase repeats exactly every N cycles.
     const auto m = static_cast<std::uint64_t>(params_.probe_first_harmonic + j);
-    const double phase = kTwoPi * static_cast<double>((m * cycle_) % N) / static_cast<double>(N);
-    tau_Nm[j] = params_.probe_amplitude_Nm[j] * std::sin(phase);
+    tau_Nm[j] = params_.probe_amplitude_Nm[j] * sin_table_[static_cast<std::size_t>((m * cycle_) % N)];
   }
 }
 
@@ -207,9 +212,9 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
       const auto N = static_cast<std::uint64_t>(params_.probe_window_cycles);
       const auto m = static_cast<std::uint64_t>(params_.probe_first_harmonic + j);
       const std::uint64_t answered_cycle = cycle_ - static_cast<std::uint64_t>(lag);
-      const double phase = kTwoPi * static_cast<double>((m * answered_cycle) % N) / static_cast<double>(N);
+      const auto phase_index = static_cast<std::size_t>((m * answered_cycle) % N);
       const auto slot = static_cast<std::size_t>(cycle_ % N);
-      const double sn = std::sin(phase), cs = std::cos(phase);
+      const double sn = sin_table_[phase_index], cs = cos_table_[phase_index];
       // The velocity and the torque the drive was commanded (the probe plus whatever the
       // controller adds at that frequency: the TDE boosts its command when the actuator
       // delivers less), each at the probe's frequency, over the window.

@@ -1,5 +1,6 @@
 #include "tdvdc/sim_hal/sim_options.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -14,11 +15,11 @@ namespace {
   throw std::invalid_argument("sim option " + key + " = " + value + " is not allowed: expected " + allowed);
 }
 
+// Shortest text that reads back as v (0.03, not 0.029999999999999999).
 std::string str(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, r.ptr);
 }
 
 void requireRange(const std::string& key, double v, double lo, double hi, const std::string& allowed) {

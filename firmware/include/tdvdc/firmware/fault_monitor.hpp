@@ -169,6 +169,7 @@ class FaultMonitor {
   std::array<int, kNumJoints> probe_count_{};
   std::array<int, kNumJoints> unchanged_count_{};
   double probe_learn_alpha_ = 0.0;
+  std::array<double, kMaxProbeWindow> sin_table_{}, cos_table_{};  // sin, cos(2 pi i / N)
   // reported[joint] bit set per code index, so each fault is confirmed once
   std::array<std::uint32_t, kNumJoints> reported_{};
 };
