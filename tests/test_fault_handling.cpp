@@ -16,7 +16,9 @@
 #include "config/scenario_file.hpp"
 #include "fault_matrix.hpp"
 #include "runner.hpp"
+#include "tdvdc/firmware/control_cycle.hpp"
 #include "tdvdc/firmware/task_feasibility.hpp"
+#include "tdvdc/sim_hal/sim_drives.hpp"
 #include "test_support.hpp"
 
 namespace tdvdc {
@@ -267,6 +269,96 @@ TEST(CubicPath, RepeatNeedsAClosedPathAndFoldsTime) {
   fw::CubicPath q(open);
   EXPECT_THROW(q.setRepeats(2), std::invalid_argument);
   EXPECT_THROW(p.setRepeats(0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace tdvdc
+
+namespace tdvdc {
+namespace {
+
+TEST(FaultHandling, OperatorResetIsTheOnlyWayBackAndItIsBumpless) {
+  // Healthy simulated drives; faults injected as events: joint 5 reported dead at 2 s
+  // (underactuated: its drive is disabled, the joint swings free), an operator reset rejoins it
+  // at 3 s; joint 2's encoder "jumps" at 4 s (safe stop, brakes, latched), reset at 5 s.
+  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
+  s.sim.faults.clear();
+  fw::TdVdcController ctl(s.nominal_model, *s.controllers.td_vdc);
+  sim::SimulatedDrives drives(s.plant_model, s.sim);
+  const fw::CubicPath path = config::scenarioPath(s);
+  fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+  fw::FaultMonitor monitor(fw::MonitorParams{});
+  fw::ModeMachine modes(fw::ModeParams{});
+  const fw::TaskFeasibility feasibility(s.nominal_model, task, s.duration_s, s.feasibility);
+  fw::ControlCycle cycle(ctl, task, &monitor, &modes, &feasibility, nullptr, fw::ControlCycleParams{});
+  const fw::Chain plant_chain = fw::makeChain(s.plant_model);
+  hal::BusFeedback fb;
+  drives.reset(task.startJoints() + s.initial_offset_rad, fw::JointVec::Zero(), fb);
+  fw::DriveSamples samples;
+  for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
+  cycle.reset(samples);
+  fw::CycleCommands cmd;
+  hal::BusCommands bc;
+  fw::JointVec prev_ref = fw::JointVec::Zero();
+  double max_ref_step_after_reset = 0.0, max_speed_after_reset = 0.0, err_at_2_9 = 0.0, err_at_3_9 = 0.0, err_at_7_9 = 0.0;
+  std::string mode_at[8];
+  for (long k = 0; k < 80000; ++k) {
+    const double t = 1e-4 * static_cast<double>(k);
+    if (k == 25000) {
+      EXPECT_FALSE(cycle.operatorReset(0)) << "nothing to rejoin: refused";
+    }
+    if (k == 30000) {
+      ASSERT_TRUE(cycle.operatorReset(1u << 4)) << "rejoin joint 5, mode " << fw::modeName(cycle.mode()) << " cause " << fw::faultName(cycle.decision().cause) << " joint " << cycle.decision().cause_joint;
+    }
+    if (k == 50000) {
+      ASSERT_TRUE(cycle.operatorReset(0)) << "leave the latch, mode " << fw::modeName(cycle.mode()) << " cause " << fw::faultName(cycle.decision().cause) << " passive " << int(cycle.decision().passive) << " unobs " << int(cycle.decision().unobservable);
+    }
+    for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
+    cycle.estimate(samples, t, 1e-4);
+    cycle.control();
+    fw::FaultEvent e{};
+    int n = 0;
+    if (k == 20000) {
+      e = {fw::FaultCode::kDriveReportedFault, 4, 20000};
+      n = 1;
+    }
+    if (k == 40000) {
+      e = {fw::FaultCode::kEncoderJump, 1, 40000};
+      n = 1;
+    }
+    cycle.monitor(cmd, &e, n);
+    const fw::JointVec& r = cycle.reference().q_rad;
+    if ((k > 30000 && k < 32000) || (k > 50000 && k < 60000)) {
+      double step = 0.0;
+      for (int j = 0; j < 6; ++j) {
+        if (!fw::inMask(cycle.passive(), j)) step = std::max(step, std::abs(r[j] - prev_ref[j]));
+      }
+      max_ref_step_after_reset = std::max(max_ref_step_after_reset, step);
+      max_speed_after_reset = std::max(max_speed_after_reset, drives.plant().velocity().cwiseAbs().maxCoeff());
+    }
+    prev_ref = r;
+    if (k % 10000 == 5000) mode_at[k / 10000] = fw::modeName(cycle.mode());
+    const double err = (task.desired().p_W_m - fw::flangePose(plant_chain, drives.plant().position()).translation()).norm();
+    if (k == 29000) err_at_2_9 = err;
+    if (k == 39000) err_at_3_9 = err;
+    if (k == 79000) err_at_7_9 = err;
+    for (int j = 0; j < 6; ++j) {
+      bc.drive[static_cast<std::size_t>(j)] = {cmd.tau_Nm[j], fw::inMask(cmd.enable, j), false, fw::inMask(cmd.brake, j)};
+    }
+    drives.cycle(bc, fb);
+  }
+  std::printf("reset: max reference step %.2e rad/cycle, max joint speed %.3f rad/s; error %.4f mm (underactuated), "
+              "%.4f mm (0.9 s after rejoining), %.4f mm (2.9 s after leaving the latch)\n",
+              max_ref_step_after_reset, max_speed_after_reset, 1e3 * err_at_2_9, 1e3 * err_at_3_9, 1e3 * err_at_7_9);
+  EXPECT_EQ(mode_at[2], "underactuated");
+  EXPECT_EQ(mode_at[3], "fully_actuated");
+  EXPECT_EQ(mode_at[4], "latched");  // nothing recovers by itself
+  EXPECT_EQ(mode_at[5], "fully_actuated");
+  // Bumpless: the reference moves at most what a joint at its speed limit moves in one cycle.
+  EXPECT_LE(max_ref_step_after_reset, 3.2 * 1e-4);
+  EXPECT_LE(max_speed_after_reset, 2.0);
+  EXPECT_LE(err_at_3_9, 1e-3);  // back on the path within a second
+  EXPECT_LE(err_at_7_9, 1e-3);
 }
 
 }  // namespace

@@ -33,6 +33,8 @@ void validate(const CartesianTaskParams& p) {
   require(p.period_s > 0.0 && p.period_s <= 0.1, "period_s", p.period_s, "a period in (0, 0.1] s");
   require(p.position_gain_per_s >= 0.0, "position_gain_per_s", p.position_gain_per_s, "a gain >= 0 1/s");
   require(p.null_gain_per_s >= 0.0, "null_gain_per_s", p.null_gain_per_s, "a gain >= 0 1/s");
+  require(p.rejoin_settle_time_s >= 0.05 && p.rejoin_settle_time_s <= 60.0, "rejoin_settle_time_s", p.rejoin_settle_time_s,
+          "a time in [0.05, 60] s");
   require(p.damping_m >= 0.0 && p.damping_m < 0.1, "damping_m", p.damping_m, "a damping in [0, 0.1) m");
   const double nyquist = 0.5 / p.period_s;
   require(p.passive_velocity_filter_hz >= 0.0 && p.passive_velocity_filter_hz < nyquist,
@@ -50,6 +52,7 @@ CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, c
   }
   alpha_qd_p_ = lowPassGain(params_.passive_velocity_filter_hz, params_.period_s);
   alpha_qdd_ = lowPassGain(params_.acceleration_filter_hz, params_.period_s);
+  blend_omega_ = 6.6 / params_.rejoin_settle_time_s;  // critically damped: 99.9 % gone by then
   // The whole path must be reachable on one continuous IK branch.
   JointVec q = q_branch_guess_rad;
   if (!ik_.solveNearest(pose(path_.waypoint(0).p_W_m, R_d_), q, q)) {
@@ -84,6 +87,10 @@ void CartesianTask::reset() noexcept {
   first_underactuated_ = true;
   qd_passive_filt_.setZero();
   qd_ref_prev_.setZero();
+  blend_pending_ = false;
+  blending_ = false;
+  offset_q_.setZero();
+  offset_qd_.setZero();
 }
 
 bool CartesianTask::nominalReference(double t_s) noexcept {
@@ -104,8 +111,42 @@ bool CartesianTask::nominalReference(double t_s) noexcept {
   return nominal_.q_rad.allFinite() && nominal_.qd_rad_s.allFinite() && nominal_.qdd_rad_s2.allFinite();
 }
 
+void CartesianTask::startBlend(const JointVec& q_meas_rad, const JointVec& qd_meas_rad_s) noexcept {
+  blend_pending_ = true;
+  blend_q_ = q_meas_rad;
+  blend_qd_ = qd_meas_rad_s;
+}
+
 bool CartesianTask::update(double t_s, JointMask passive, const JointVec& q_meas_rad,
                            const JointVec& qd_meas_rad_s, JointReference& ref) noexcept {
+  const bool ok = compute(t_s, passive, q_meas_rad, qd_meas_rad_s, ref);
+  if (blend_pending_) {
+    // The offset from the measured state to the task's reference, decaying from here on: the
+    // reference starts exactly where the arm is and how it moves.
+    blend_pending_ = false;
+    blending_ = true;
+    offset_q_ = blend_q_ - ref.q_rad;
+    offset_qd_ = blend_qd_ - ref.qd_rad_s;
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (inMask(passive, j)) offset_q_[j] = offset_qd_[j] = 0.0;  // a passive joint's reference is itself
+    }
+  }
+  if (blending_) {
+    // Critically damped decay at omega: continuous q, qd; settles in ~6.6 / omega.
+    const double w = blend_omega_;
+    const JointVec offset_qdd = -2.0 * w * offset_qd_ - w * w * offset_q_;
+    ref.q_rad += offset_q_;
+    ref.qd_rad_s += offset_qd_;
+    ref.qdd_rad_s2 += offset_qdd;
+    offset_qd_ += params_.period_s * offset_qdd;
+    offset_q_ += params_.period_s * offset_qd_;
+    if (offset_q_.cwiseAbs().maxCoeff() < 1e-9 && offset_qd_.cwiseAbs().maxCoeff() < 1e-9) blending_ = false;
+  }
+  return ok;
+}
+
+bool CartesianTask::compute(double t_s, JointMask passive, const JointVec& q_meas_rad,
+                            const JointVec& qd_meas_rad_s, JointReference& ref) noexcept {
   const bool ok = nominalReference(t_s);
   if (passive == kNoJoints) {
     passive_ = kNoJoints;

@@ -54,6 +54,16 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
 
 void ControlCycle::forcePassive(JointMask passive) noexcept { forced_ = static_cast<JointMask>(forced_ | passive); }
 
+bool ControlCycle::operatorReset(JointMask rejoin) noexcept {
+  if (modes_ == nullptr || !modes_->operatorReset(rejoin)) return false;
+  monitor_->reset();
+  stopping_ = false;
+  first_fault_ = {};
+  infeasible_reason_ = InfeasibleReason::kNone;
+  rejoin_pending_ = true;
+  return true;
+}
+
 void ControlCycle::applyPassive(JointMask passive) noexcept {
   passive_ = passive;
   controller_.setPassive(passive_, q_, qd_);
@@ -70,6 +80,20 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
     qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
   }
   if ((forced_ & ~passive_) != 0) applyPassive(static_cast<JointMask>(passive_ | forced_));
+  if (rejoin_pending_) {
+    // Bumpless re-enable: the controller restarts from the measured state (its TDE from the
+    // torque the arm receives now: none where a drive was off) and the task's reference from
+    // where the arm is.
+    rejoin_pending_ = false;
+    passive_ = modes_->passive();
+    JointVec applied = out_.tau_Nm;
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (!inMask(decision_.enable, j)) applied[j] = 0.0;
+    }
+    controller_.reset(q_, qd_, applied);
+    controller_.setPassive(passive_, q_, qd_);
+    task_.startBlend(q_, qd_);
+  }
   task_.update(t_s, passive_, q_, qd_, ref_);
   if (stopping_) modes_->safeStopReference(q_stop_, qd_stop_, modes_->timeSinceStop_s(), ref_);
 }
@@ -102,11 +126,17 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
   cmd.brake = kNoJoints;
   int n = 0;
   if (monitor_ != nullptr) {
+    // Drives switched off by the last decision (a stop, the latch) get no torque and are not
+    // judged on their actuators: they are not supposed to deliver anything.
+    const auto off = static_cast<JointMask>(~decision_.enable & kAll);
     MonitorInput mi;
     mi.drive = drive_;
     mi.tau_cmd_Nm = out_.tau_Nm;
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (inMask(off, j)) mi.tau_cmd_Nm[j] = 0.0;
+    }
     mi.qd_ref_rad_s = ref_.qd_rad_s;
-    mi.passive = passive_;
+    mi.passive = static_cast<JointMask>(passive_ | off);
     mi.saturated = out_.saturated;
     if (tdvdc_ != nullptr) {
       mi.tde_estimate_Nm = tdvdc_->tdeEstimate_Nm();

@@ -29,6 +29,7 @@ struct CartesianTaskParams {
   double damping_m = 1e-4;            // damped least squares: (J J^T + mu^2 I)^-1
   double passive_velocity_filter_hz = 0.0;  // low-pass on the measured passive velocities; 0 = off
   double acceleration_filter_hz = 0.0;      // low-pass on qdd_A; 0 = off
+  double rejoin_settle_time_s = 1.0;        // startBlend(): the offset decays within ~this time
 };
 
 void validate(const CartesianTaskParams& params);
@@ -49,6 +50,12 @@ class CartesianTask {
   bool update(double t_s, JointMask passive, const JointVec& q_meas_rad, const JointVec& qd_meas_rad_s,
               JointReference& ref) noexcept;
 
+  // Bumpless rejoin (after an operator reset): from the next update on, the reference starts at
+  // this measured state and converges to the task's reference with a critically damped offset
+  // (q and qd continuous), settling within rejoin_settle_time_s.
+  void startBlend(const JointVec& q_meas_rad, const JointVec& qd_meas_rad_s) noexcept;
+  [[nodiscard]] bool blending() const noexcept { return blending_ || blend_pending_; }
+
   // The fully actuated IK joint path at the last update (the posture reference).
   [[nodiscard]] const JointReference& nominal() const noexcept { return nominal_; }
   // The desired flange position at the last update.
@@ -59,6 +66,8 @@ class CartesianTask {
 
  private:
   bool nominalReference(double t_s) noexcept;
+  bool compute(double t_s, JointMask passive, const JointVec& q_meas_rad, const JointVec& qd_meas_rad_s,
+               JointReference& ref) noexcept;
 
   Chain chain_;
   UrInverseKinematics ik_;
@@ -77,6 +86,11 @@ class CartesianTask {
   bool first_underactuated_ = true;
   JointVec qd_passive_filt_ = JointVec::Zero();
   JointVec qd_ref_prev_ = JointVec::Zero();
+  double blend_omega_ = 6.6;
+  bool blend_pending_ = false;
+  bool blending_ = false;
+  JointVec blend_q_ = JointVec::Zero(), blend_qd_ = JointVec::Zero();
+  JointVec offset_q_ = JointVec::Zero(), offset_qd_ = JointVec::Zero();
 };
 
 }  // namespace tdvdc::fw

@@ -55,6 +55,12 @@ class ControlCycle {
   void reset(const DriveSamples& first) noexcept;
   // The paper's known-instant switch: these joints' actuators are dead from the next cycle on.
   void forcePassive(JointMask passive) noexcept;
+  // The operator's explicit reset (ModeMachine::operatorReset: accepted in latched and
+  // underactuated only). On success, from the next cycle: the `rejoin` joints are re-enabled,
+  // brakes released, the stop is over, the monitor starts afresh, and the task's reference
+  // starts at the measured state and converges to the path (CartesianTask::startBlend), so the
+  // re-enable is bumpless. Call between two cycles, on the cycle's thread.
+  bool operatorReset(JointMask rejoin) noexcept;
 
   void estimate(const DriveSamples& drive, double t_s, double dt_s) noexcept;
   void control() noexcept;
@@ -118,6 +124,7 @@ class ControlCycle {
   JointMask passive_ = kNoJoints;
   JointMask forced_ = kNoJoints;
   bool stopping_ = false;
+  bool rejoin_pending_ = false;
   JointVec q_stop_ = JointVec::Zero();
   JointVec qd_stop_ = JointVec::Zero();
   FaultEvent first_fault_;
