@@ -13,6 +13,7 @@ add_library(firmware
   src/mode_machine.cpp
   src/task_feasibility.cpp
   src/control_cycle.cpp
+  src/param_check.cpp
   src/executive.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,4 +1,6 @@
 #include "tdvdc/firmware/cartesian_task.hpp"
+
+#include "tdvdc/firmware/param_check.hpp"
 #include "tdvdc/firmware/filters.hpp"
 
 #include <cmath>
@@ -12,13 +14,7 @@ namespace tdvdc::fw {
 
 namespace {
 
-void require(bool ok, const char* key, double v, const char* allowed) {
-  if (!ok || !std::isfinite(v)) {
-    std::ostringstream os;
-    os << "task parameter " << key << " = " << v << " is not allowed: expected " << allowed;
-    throw std::invalid_argument(os.str());
-  }
-}
+void require(bool ok, const char* key, double v, const char* allowed) { requireParam("task", ok, key, v, allowed); }
 
 Eigen::Isometry3d pose(const Vec3& p, const Mat3& R) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

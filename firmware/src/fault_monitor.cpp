@@ -1,5 +1,6 @@
 #include "tdvdc/firmware/fault_monitor.hpp"
 
+#include "tdvdc/firmware/param_check.hpp"
 #include "tdvdc/firmware/filters.hpp"
 
 #include <cmath>
@@ -10,13 +11,7 @@ namespace tdvdc::fw {
 
 namespace {
 
-void require(bool ok, const char* key, double v, const char* allowed) {
-  if (!ok || !std::isfinite(v)) {
-    std::ostringstream os;
-    os << "fault monitor parameter " << key << " = " << v << " is not allowed: expected " << allowed;
-    throw std::invalid_argument(os.str());
-  }
-}
+void require(bool ok, const char* key, double v, const char* allowed) { requireParam("fault monitor", ok, key, v, allowed); }
 
 constexpr int kMaxProbeWindowCycles = 512;
 constexpr double kTwoPi = 6.283185307179586;

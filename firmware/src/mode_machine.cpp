@@ -1,5 +1,6 @@
 #include "tdvdc/firmware/mode_machine.hpp"
 
+#include "tdvdc/firmware/param_check.hpp"
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -13,13 +14,7 @@ constexpr JointMask kAllJoints = static_cast<JointMask>((1u << kNumJoints) - 1u)
 constexpr double kMaxBrakingLatency_s = 0.024;  // braking must start within 24 ms
 constexpr double kMaxArmStop_s = 0.5;           // the arm must be stopped within 500 ms
 
-void require(bool ok, const char* key, double v, const char* allowed) {
-  if (!ok || !std::isfinite(v)) {
-    std::ostringstream os;
-    os << "mode machine parameter " << key << " = " << v << " is not allowed: expected " << allowed;
-    throw std::invalid_argument(os.str());
-  }
-}
+void require(bool ok, const char* key, double v, const char* allowed) { requireParam("mode machine", ok, key, v, allowed); }
 
 constexpr JointMask bit(int j) noexcept { return static_cast<JointMask>(1u << j); }
 constexpr bool validJoint(int j) noexcept { return j >= 0 && j < kNumJoints; }

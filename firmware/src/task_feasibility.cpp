@@ -1,5 +1,6 @@
 #include "tdvdc/firmware/task_feasibility.hpp"
 
+#include "tdvdc/firmware/param_check.hpp"
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -14,13 +15,7 @@ namespace tdvdc::fw {
 
 namespace {
 
-void require(bool ok, const char* key, double v, const char* allowed) {
-  if (!ok || !std::isfinite(v)) {
-    std::ostringstream os;
-    os << "feasibility parameter " << key << " = " << v << " is not allowed: expected " << allowed;
-    throw std::invalid_argument(os.str());
-  }
-}
+void require(bool ok, const char* key, double v, const char* allowed) { requireParam("feasibility", ok, key, v, allowed); }
 
 }  // namespace
 
