@@ -42,3 +42,8 @@ if(TDVDC_BUILD_BENCH)
   target_link_libraries(tdvdc-bench PRIVATE tdvdc_app tdvdc_kdl_peer tdvdc_cyclictest tdvdc_warnings)
   target_compile_definitions(tdvdc-bench PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
 endif()
+
+# The real-time run mode (`tdvdc run`, issue 5): run files, the real-time cycle, the run itself,
+# and the CSV comparison behind the release-vs-debug check (docs/executive.md).
+target_sources(tdvdc_config PRIVATE config/run_file.cpp)
+target_sources(tdvdc_app PRIVATE src/rt_cycle.cpp src/rt_run.cpp src/csv_diff.cpp src/cpu_dma_latency.cpp)

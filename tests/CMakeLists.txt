@@ -59,3 +59,20 @@ tdvdc_test(test_executive test_executive.cpp)
 target_link_libraries(test_executive PRIVATE hal tdvdc_alloc_counter Threads::Threads)
 tdvdc_test(test_fault_handling test_fault_handling.cpp)
 target_link_libraries(test_fault_handling PRIVATE tdvdc_app)
+
+# The real-time run mode (issue 5): run files, determinism, no allocation over every mode, the
+# overrun reaction, the watchdog's trip; then a 10 s wall-clock run of the example run file at
+# 10 kHz, permissive, which must complete and print its statistics (no deadline is asserted:
+# this VM is not real-time).
+tdvdc_test(test_rt_run test_rt_run.cpp)
+target_link_libraries(test_rt_run PRIVATE tdvdc_app tdvdc_alloc_counter)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-out/rt_run)
+# Flight recordings are never overwritten (flight_<n> counts up): start from an empty directory.
+add_test(NAME rt_run_clean_output COMMAND ${CMAKE_COMMAND} -E rm -rf ${CMAKE_BINARY_DIR}/test-out/rt_run/out)
+set_tests_properties(rt_run_clean_output PROPERTIES FIXTURES_SETUP rt_run_output)
+add_test(NAME rt_run_paper_ur10_j5_wall_clock
+         COMMAND tdvdc run --config ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_rt.yaml
+         WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-out/rt_run)
+set_tests_properties(rt_run_paper_ur10_j5_wall_clock PROPERTIES
+                     PASS_REGULAR_EXPRESSION "run complete: 100000 cycles, final mode [a-z_]+, [0-9]+ fault\\(s\\), [0-9]+ overrun\\(s\\), [0-9]+ dropped"
+                     TIMEOUT 180 RUN_SERIAL TRUE FIXTURES_REQUIRED rt_run_output)

@@ -13,23 +13,6 @@ namespace tdvdc::config {
 
 namespace {
 
-std::string readChoice(const YamlField& f, std::initializer_list<std::string_view> allowed) {
-  const std::string v = readString(f);
-  std::string list;
-  for (std::string_view a : allowed) {
-    if (v == a) return v;
-    if (!list.empty()) list += ", ";
-    list += a;
-  }
-  fail(f, "got " + writtenValue(f.node), "one of " + list);
-}
-
-int readInt(const YamlField& f, int lo, int hi) {
-  const double v = readDouble(f, NumberRange::closed(lo, hi));
-  if (v != std::floor(v)) fail(f, "got " + writtenValue(f.node) + " (not an integer)", NumberRange::closed(lo, hi).describe());
-  return static_cast<int>(v);
-}
-
 fw::JointVec readJointVec(const YamlField& f, const NumberRange& range) {
   const std::vector<double> v = readDoubleList(f, fw::kNumJoints, range);
   fw::JointVec out;

@@ -168,6 +168,11 @@ template <std::size_t N>
 // (path `key[row][col]`). No structural property (symmetry, ...) is checked here.
 [[nodiscard]] Eigen::Matrix3d readMatrix3(const YamlField& field, const NumberRange& range);
 
+// A string that must be one of `allowed` (refused with the list otherwise).
+[[nodiscard]] std::string readChoice(const YamlField& field, std::initializer_list<std::string_view> allowed);
+// A number that must be an integer in [lo, hi].
+[[nodiscard]] int readInt(const YamlField& field, int lo, int hi);
+
 // The shortest text that reads back as exactly `v` (std::to_chars), for messages.
 [[nodiscard]] std::string formatNumber(double v);
 

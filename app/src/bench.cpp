@@ -5,20 +5,36 @@
 //   inverse dynamics: our RNEA vs MuJoCo's mj_inverse and Orocos KDL's ChainIdSolver_RNE on the
 //          same UR10.
 //   control step: one TD-VDC step with the Cartesian task and IK, fully and underactuated.
-//   wake-up latency: cyclictest at the loop's period and priority (what the OS gives).
+//   wake-up latency: cyclictest at the loop's period and priority (what the OS gives), and our own
+//          loop (`tdvdc run`'s executive, RtCycle and simulated drives) at the same period and
+//          priority, for the same duration, /dev/cpu_dma_latency held at 0 like cyclictest does.
+//   real-time cycle: read .. telemetry publish, excluding the plant, 10^6 cycles back to back.
+//   telemetry: records dropped by `tdvdc run`'s loop at 10 kHz with the logger writing to disk.
+#include <pthread.h>
+#include <sched.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <thread>
 #include <optional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "cli.hpp"
+#include "monitor_bench.hpp"
 #include "config/model_file.hpp"
+#include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
 #include "cyclictest.hpp"
+#include "fast_forward_clock.hpp"
 #include "kdl_peer.hpp"
+#include "rt_run.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/firmware/chain.hpp"
@@ -147,6 +163,112 @@ StepTiming timeControlSteps(const config::Scenario& s, int cycles) {
 constexpr int kLoopPeriod_us = 100;
 constexpr int kLoopPriority = 80;
 
+// The full real-time cycle (read, estimate, control, monitor, write, telemetry publish) of `tdvdc
+// run`, minus the plant integration inside write, per cycle on the real clock: the RtRun back to
+// back on a FastForwardClock (the schedule is perfect, nothing sleeps), SCHED_FIFO 80 when
+// permitted, the logger draining the ring without files.
+struct CycleBench {
+  Stats excl_plant_us, incl_plant_us, plant_us;
+  std::uint64_t cycles = 0;
+  std::string scheduling;
+  double wall_s = 0.0;
+};
+
+Stats statsOf(const fw::TimingStats& t) {
+  Stats s;
+  s.median = static_cast<double>(t.percentile_ns(50)) * 1e-3;
+  s.p99 = static_cast<double>(t.percentile_ns(99)) * 1e-3;
+  s.p999 = static_cast<double>(t.percentile_ns(99.9)) * 1e-3;
+  s.max = static_cast<double>(t.max_ns()) * 1e-3;
+  return s;
+}
+
+CycleBench timeRtCycles(const config::RunConfig& run, std::uint64_t cycles, int priority) {
+  app::FastForwardClock clock;
+  app::RtRunOptions o;
+  o.telemetry_files = false;
+  o.flight_recorder_files = false;
+  config::RunConfig c = run;
+  c.telemetry.progress_s = 0.0;
+  app::RtRun r(c, clock, o);
+  r.startThreads();  // before the RT thread: they must not inherit SCHED_FIFO
+  CycleBench out;
+  std::thread rt([&] {
+    sched_param sp{};
+    sp.sched_priority = priority;
+    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    out.scheduling = rc == 0 ? "SCHED_FIFO " + std::to_string(priority)
+                             : std::string("SCHED_OTHER (SCHED_FIFO refused: ") + std::strerror(rc) + ")";
+    // A SCHED_FIFO thread that never sleeps is throttled for 50 ms per second (sched_rt_runtime_us
+    // 950000), which would show as 50 ms "cycles": 2000 cycles (~16 ms), then 2 ms off the CPU,
+    // hidden from the loop by the clock's pause.
+    constexpr std::uint64_t kChunk = 2000;
+    for (std::uint64_t done = 0; done < cycles; done += kChunk) {
+      r.runCycles(std::min(kChunk, cycles - done));
+      clock.pause();
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      clock.resume();
+    }
+  });
+  rt.join();
+  const app::RtRunSummary s = r.finish();
+  out.excl_plant_us = statsOf(s.cycle_excl_plant);
+  out.incl_plant_us = statsOf(s.cycle);
+  out.plant_us = statsOf(s.plant_step);
+  out.cycles = s.cycles;
+  out.wall_s = s.wall_s;
+  return out;
+}
+
+// Our loop's wake-up latency: `tdvdc run` on the wall clock (its real-time set-up at `priority`,
+// memory locked, its watchdog thread), /dev/cpu_dma_latency held at 0, files off. Samples are
+// truncated to whole microseconds, as cyclictest's are, before the shared percentile definition.
+struct OursLatency {
+  std::optional<bench::LatencyStats> stats;
+  std::string note;  // scheduling / PM QoS caveats
+};
+
+OursLatency measureOurWakeups(const config::RunConfig& run, double seconds, int period_us, int priority, bool watchdog) {
+  config::RunConfig c = run;
+  c.rt.enforce = false;
+  c.rt.fifo_priority = priority;
+  c.rt.lock_memory = true;
+  c.telemetry.progress_s = 0.0;
+  app::RealtimeOptions ro;
+  ro.cycles = static_cast<std::uint64_t>(std::llround(seconds * 1e6 / period_us));
+  ro.run.telemetry_files = false;
+  ro.run.flight_recorder_files = false;
+  ro.run.keep_wakeup_samples = ro.cycles;
+  ro.hold_cpu_dma_latency = true;
+  ro.print_setup = false;
+  ro.watchdog = watchdog;
+  const app::RtRunSummary s = app::runRealtime(c, ro);
+  OursLatency out;
+  if (s.rt_setup.find("FAILED  SCHED_FIFO") != std::string::npos) out.note += "SCHED_FIFO refused; ";
+  if (s.cpu_dma_latency != "held at 0 us") out.note += "cpu_dma_latency: " + s.cpu_dma_latency + "; ";
+  if (s.watchdog_tripped) out.note += "the watchdog tripped (a stall longer than its timeout); ";
+  std::vector<double> us;
+  us.reserve(s.wakeup_samples_ns.size());
+  for (const std::int64_t ns : s.wakeup_samples_ns) us.push_back(std::floor(static_cast<double>(ns) * 1e-3));
+  out.stats = bench::latencyFromSamples(std::move(us));
+  return out;
+}
+
+// Telemetry drops: `tdvdc run`'s loop on the wall clock for `seconds` at the run's period, the
+// logger writing CSV and tdlog into `dir`.
+app::RtRunSummary measureRunTelemetry(const config::RunConfig& run, double seconds, const std::string& dir) {
+  config::RunConfig c = run;
+  c.duration_s = seconds;
+  c.rt.enforce = false;
+  c.telemetry.csv_path = (std::filesystem::path(dir) / "telemetry.csv").string();
+  c.telemetry.tdlog_path = (std::filesystem::path(dir) / "telemetry.tdlog").string();
+  c.telemetry.progress_s = 0.0;
+  c.flight_recorder_dir.clear();
+  app::RealtimeOptions ro;
+  ro.print_setup = false;
+  return app::runRealtime(c, ro);
+}
+
 std::string json(const std::optional<bench::LatencyStats>& s) {
   if (!s) return "null";  // skipped or failed: no number rather than a made-up one
   char buf[160];
@@ -159,7 +281,8 @@ std::string json(const std::optional<bench::LatencyStats>& s) {
 int main(int argc, char** argv) {
   try {
     const app::Options opt(std::vector<std::string>(argv + 1, argv + argc),
-                           {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles", "--cyclictest-seconds"},
+                           {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles", "--cyclictest-seconds",
+                            "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir"},
                            {"--json", "--no-cyclictest"});
     const int runs = static_cast<int>(opt.getDouble("--runs", 5, 1, 1000));
     const double sim_seconds = opt.getDouble("--sim-seconds", 2.0, 0.01, 3600);
@@ -169,6 +292,9 @@ int main(int argc, char** argv) {
     const config::Scenario scenario = config::loadScenario(opt.get("--scenario", data + "/scenarios/paper_ur10_j5.yaml"));
     const int cycles = static_cast<int>(opt.getDouble("--cycles", 20000, 1000, 1e7));
     const double cyclictest_seconds = opt.getDouble("--cyclictest-seconds", 10.0, 0.01, 3600);
+    const config::RunConfig run_config = config::loadRunConfig(opt.get("--run", data + "/runs/paper_ur10_j5_rt.yaml"));
+    const auto rt_cycles = static_cast<std::uint64_t>(opt.getDouble("--rt-cycles", 1e6, 1000, 1e8));
+    const double telemetry_seconds = opt.getDouble("--telemetry-seconds", 60.0, 0.0, 3600);
     const StepTiming steps = timeControlSteps(scenario, cycles);
     const Stats under = stats(steps.under_us), full = stats(steps.full_us);
     if (!opt.has("--json")) {
@@ -250,8 +376,36 @@ int main(int argc, char** argv) {
                   full.median / median(ours));
     }
 
-    // Wake-up latency: what the OS gives a SCHED_FIFO thread at the loop's period. Our own loop's
-    // figure ("ours", same bench::LatencyStats via bench::latencyFromSamples) goes next to it.
+    // What the fault monitor, mode machine and feasibility lookup add to the control step (issue 4:
+    // <= 1 us median), on the detect scenario's path, fault-free both ways; the switch cycle.
+    const app::MonitorOverhead mon =
+        app::measureMonitorOverhead(config::loadScenario(data + "/scenarios/paper_ur10_j5_detect.yaml"), 80000);
+    if (!opt.has("--json")) {
+      std::printf("fault monitor + mode machine + feasibility [us], %ld cycles each way: step without %.3f, with %.3f"
+                  " (p99 %.3f), added %.3f (median); the switch cycle %.3f\n",
+                  mon.cycles, mon.step_without_us_median, mon.step_with_us_median, mon.step_with_us_p99,
+                  mon.added_us_median, mon.switch_cycle_us);
+    }
+
+    // The real-time cycle without the plant, 10^6 cycles back to back.
+    if (run_config.scenario.period_s * 1e6 != kLoopPeriod_us) {
+      throw std::runtime_error("--run " + run_config.source_path + ": its period is not the loop's " +
+                               std::to_string(kLoopPeriod_us) + " us");
+    }
+    const CycleBench cyc = timeRtCycles(run_config, rt_cycles, kLoopPriority);
+    if (!opt.has("--json")) {
+      std::printf("real-time cycle [us] (read .. telemetry publish), %llu cycles back to back, %s, run %s:\n",
+                  static_cast<unsigned long long>(cyc.cycles), cyc.scheduling.c_str(), run_config.source_path.c_str());
+      auto line = [](const char* name, const Stats& st) {
+        std::printf("  %-22s median %.2f p99 %.2f p99.9 %.2f max %.2f\n", name, st.median, st.p99, st.p999, st.max);
+      };
+      line("excluding the plant", cyc.excl_plant_us);
+      line("plant step", cyc.plant_us);
+      line("including the plant", cyc.incl_plant_us);
+    }
+
+    // Wake-up latency: what the OS gives a SCHED_FIFO thread at the loop's period (cyclictest),
+    // and our loop at the same period, priority and duration, one after the other.
     std::optional<bench::LatencyStats> cyclictest;
     std::string cyclictest_error;
     const bool run_cyclictest = !opt.has("--no-cyclictest");
@@ -259,21 +413,76 @@ int main(int argc, char** argv) {
       cyclictest = bench::runCyclictest(cyclictest_seconds, kLoopPeriod_us, kLoopPriority, &cyclictest_error);
       if (!cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency: %s\n", cyclictest_error.c_str());
     }
+    const OursLatency ours_wake = measureOurWakeups(run_config, cyclictest_seconds, kLoopPeriod_us, kLoopPriority, true);
+    if (!ours_wake.note.empty()) std::fprintf(stderr, "tdvdc-bench: our wake-up latency: %s\n", ours_wake.note.c_str());
+    // The same loop without its watchdog thread (which wakes every period one priority above):
+    // tells the watchdog's share apart from the VM's noise.
+    const OursLatency ours_nowd = measureOurWakeups(run_config, cyclictest_seconds, kLoopPeriod_us, kLoopPriority, false);
+    const bool have_ratio = cyclictest && ours_wake.stats && cyclictest->p99_us > 0.0;
+    const double ratio = have_ratio ? ours_wake.stats->p99_us / cyclictest->p99_us : 0.0;
+
+    // Telemetry: drops at 10 kHz with the logger writing CSV + tdlog to disk.
+    std::optional<app::RtRunSummary> tele;
+    if (telemetry_seconds > 0.0) {
+      const bool keep = opt.has("--telemetry-dir");
+      const std::string dir = keep ? opt.get("--telemetry-dir", "")
+                                   : (std::filesystem::temp_directory_path() /
+                                      ("tdvdc-bench-telemetry-" + std::to_string(getpid()))).string();
+      std::filesystem::create_directories(dir);
+      tele = measureRunTelemetry(run_config, telemetry_seconds, dir);
+      if (!keep) std::filesystem::remove_all(dir);
+      if (!tele->telemetry_error.empty()) std::fprintf(stderr, "tdvdc-bench: telemetry: %s\n", tele->telemetry_error.c_str());
+    }
+
     if (opt.has("--json")) {
+      char ratio_text[32] = "null";
+      if (have_ratio) std::snprintf(ratio_text, sizeof ratio_text, "%.3f", ratio);
+      std::string tele_text = "null";
+      if (tele) tele_text = std::to_string(tele->telemetry_dropped);
       std::printf("{\"control_step_us\": %s, \"control_step_fully_actuated_us\": %s, "
                   "\"plant_realtime_factor\": {\"ideal\": %.3f, \"realistic\": %.3f}, "
                   "\"peers_inverse_dynamics_us\": {\"ours\": %.4f, \"mujoco\": %.4f, \"kdl\": %.4f}, "
-                  "\"wakeup_latency_us\": {\"cyclictest\": %s}}\n",
+                  "\"cycle_us\": %s, "
+                  "\"wakeup_latency_us\": {\"ours\": %s, \"cyclictest\": %s, \"ours_without_watchdog\": %s}, "
+                  "\"wakeup_p99_ratio\": %s, "
+                  "\"telemetry_dropped\": %s, "
+                  "\"monitor_overhead_us\": {\"step_without\": %.3f, \"step_with\": %.3f, \"added_median\": %.3f, "
+                  "\"switch_cycle\": %.3f}}\n",
                   json(under).c_str(), json(full).c_str(), rtf_median[0], rtf_median[1], median(ours), median(mj),
-                  median(kd), json(cyclictest).c_str());
-    } else if (cyclictest) {
-      std::printf("wake-up latency [us], cyclictest, SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f p99 %.0f"
-                  " max %.0f\n",
-                  kLoopPriority, kLoopPeriod_us, cyclictest->samples, cyclictest->p50_us, cyclictest->p99_us,
-                  cyclictest->max_us);
-    } else if (!run_cyclictest) {
-      std::printf("wake-up latency: skipped (--no-cyclictest)\n");
+                  median(kd), json(cyc.excl_plant_us).c_str(), json(ours_wake.stats).c_str(), json(cyclictest).c_str(),
+                  json(ours_nowd.stats).c_str(), ratio_text, tele_text.c_str(), mon.step_without_us_median,
+                  mon.step_with_us_median, mon.added_us_median, mon.switch_cycle_us);
+    } else {
+      if (cyclictest) {
+        std::printf("wake-up latency [us], cyclictest, SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f p99 %.0f"
+                    " max %.0f\n",
+                    kLoopPriority, kLoopPeriod_us, cyclictest->samples, cyclictest->p50_us, cyclictest->p99_us,
+                    cyclictest->max_us);
+      } else if (!run_cyclictest) {
+        std::printf("wake-up latency, cyclictest: skipped (--no-cyclictest)\n");
+      }
+      if (ours_wake.stats) {
+        std::printf("wake-up latency [us], ours (tdvdc run loop), SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f"
+                    " p99 %.0f max %.0f\n",
+                    kLoopPriority, kLoopPeriod_us, ours_wake.stats->samples, ours_wake.stats->p50_us,
+                    ours_wake.stats->p99_us, ours_wake.stats->max_us);
+      }
+      if (ours_nowd.stats) {
+        std::printf("wake-up latency [us], ours without its watchdog thread, %ld wake-ups: p50 %.0f p99 %.0f max %.0f\n",
+                    ours_nowd.stats->samples, ours_nowd.stats->p50_us, ours_nowd.stats->p99_us, ours_nowd.stats->max_us);
+      }
+      if (have_ratio) std::printf("  ratio of p99s: ours / cyclictest = %.2f\n", ratio);
+      if (tele) {
+        std::printf("telemetry over %.0f s at %.0f Hz, logger writing CSV + tdlog: pushed %llu, dropped %llu, written %llu"
+                    " (%.0f MB), %llu overruns\n",
+                    telemetry_seconds, 1.0 / run_config.scenario.period_s,
+                    static_cast<unsigned long long>(tele->telemetry_pushed),
+                    static_cast<unsigned long long>(tele->telemetry_dropped),
+                    static_cast<unsigned long long>(tele->telemetry_written), static_cast<double>(tele->telemetry_bytes) * 1e-6,
+                    static_cast<unsigned long long>(tele->overruns));
+      }
     }
+    if (have_ratio && opt.has("--json")) std::fprintf(stderr, "tdvdc-bench: wake-up p99 ours / cyclictest = %.2f\n", ratio);
     // Asked for and not measured is a failure (the other figures are printed all the same).
     return run_cyclictest && !cyclictest ? 1 : 0;
   } catch (const std::exception& e) {

@@ -4,6 +4,8 @@
 //   scenario  run every controller a scenario lists in simulated time: the main job
 //   mjcf   print the MuJoCo model generated from a model file
 //   log2csv  convert a binary telemetry log (tdlog) to CSV
+//   run    the controller at wall-clock rate through the executive (or in simulated time)
+//   csvdiff  compare two telemetry CSVs (release vs debug build)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,11 +18,14 @@
 #include "cli.hpp"
 #include "config/config_error.hpp"
 #include "config/model_file.hpp"
+#include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
+#include "csv_diff.hpp"
 #include "demo.hpp"
 #include "fault_matrix.hpp"
 #include "faults_doc.hpp"
 #include "report.hpp"
+#include "rt_run.hpp"
 #include "runner.hpp"
 #include "telemetry_log.hpp"
 #include "tune.hpp"
@@ -45,6 +50,13 @@ constexpr const char* kUsage =
     "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
     "  faults [--markdown]  print the fault-code table (docs/faults.md) as markdown\n"
     "  log2csv IN.tdlog OUT.csv  convert a binary telemetry log to CSV (docs/telemetry.md)\n"
+    "  run --config FILE [--simulated-cycles N] [--csv F] [--tdlog F]\n"
+    "       the controller at wall-clock rate through the real-time executive against the\n"
+    "       simulated drives (docs/run_format.md); with --simulated-cycles, N cycles in simulated\n"
+    "       time instead (no real-time set-up); --csv / --tdlog override the run file's telemetry\n"
+    "       files ('' for none)\n"
+    "  csvdiff A.csv B.csv [--tolerance X] [--all]\n"
+    "       per-column max difference of two telemetry CSVs; exit 1 beyond X (default 0)\n"
     "  help               this text\n";
 
 const std::string kDataDir = TDVDC_DATA_DIR;
@@ -184,6 +196,32 @@ int run(const std::vector<std::string>& args) {
       throw tdvdc::app::UsageError("log2csv needs an input .tdlog file and an output .csv file");
     }
     return tdvdc::app::convertTdlogToCsv(rest[0], rest[1]);
+  }
+  if (command == "run") {
+    const tdvdc::app::Options opt(rest, {"--config", "--simulated-cycles", "--csv", "--tdlog"}, {});
+    if (!opt.has("--config")) throw tdvdc::app::UsageError("run needs --config FILE");
+    tdvdc::config::RunConfig config = tdvdc::config::loadRunConfig(opt.get("--config", ""));
+    if (opt.has("--csv")) config.telemetry.csv_path = opt.get("--csv", "");
+    if (opt.has("--tdlog")) config.telemetry.tdlog_path = opt.get("--tdlog", "");
+    tdvdc::app::RtRunSummary summary;
+    if (opt.has("--simulated-cycles")) {
+      const double n = opt.getDouble("--simulated-cycles", 0, 1, 1e9);
+      if (n != static_cast<double>(static_cast<long long>(n))) {
+        throw tdvdc::app::UsageError("option --simulated-cycles: expected a whole number of cycles");
+      }
+      summary = tdvdc::app::runSimulated(config, static_cast<std::uint64_t>(n));
+    } else {
+      summary = tdvdc::app::runRealtime(config);
+    }
+    std::fputs(tdvdc::app::formatSummary(summary).c_str(), stdout);
+    return summary.telemetry_error.empty() && summary.flight_error.empty() ? 0 : 1;
+  }
+  if (command == "csvdiff") {
+    if (rest.size() < 2 || rest[0].rfind("--", 0) == 0 || rest[1].rfind("--", 0) == 0) {
+      throw tdvdc::app::UsageError("csvdiff needs two CSV files");
+    }
+    const tdvdc::app::Options opt(std::vector<std::string>(rest.begin() + 2, rest.end()), {"--tolerance"}, {"--all"});
+    return tdvdc::app::runCsvDiff(rest[0], rest[1], opt.getDouble("--tolerance", 0.0, 0.0, 1e300), opt.has("--all"));
   }
   throw tdvdc::app::UsageError("unknown command '" + command + "'\n" + kUsage);
 }

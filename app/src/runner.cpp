@@ -18,6 +18,12 @@ namespace tdvdc::app {
 
 namespace {
 
+bool isDead(sim::FaultKind k) {
+  return k == sim::FaultKind::kActuatorDeadReported || k == sim::FaultKind::kActuatorDeadSilent;
+}
+
+}  // namespace
+
 std::unique_ptr<fw::Controller> makeController(const config::Scenario& s, const std::string& name) {
   const auto& c = s.controllers;
   if (name == "td_vdc" && c.td_vdc) return std::make_unique<fw::TdVdcController>(s.nominal_model, *c.td_vdc);
@@ -26,12 +32,6 @@ std::unique_ptr<fw::Controller> makeController(const config::Scenario& s, const 
   if (name == "pd_g" && c.pd_g) return std::make_unique<fw::PdGravityController>(s.nominal_model, *c.pd_g);
   throw std::invalid_argument("scenario " + s.name + " does not list controller '" + name + "'");
 }
-
-bool isDead(sim::FaultKind k) {
-  return k == sim::FaultKind::kActuatorDeadReported || k == sim::FaultKind::kActuatorDeadSilent;
-}
-
-}  // namespace
 
 RunResult runController(const config::Scenario& s, const std::string& name, int record_every, const std::string& flight_dir) {
   RunResult result;

@@ -3,11 +3,13 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <string>
 #include <string>
 #include <vector>
 
 #include "config/scenario_file.hpp"
+#include "tdvdc/firmware/controller.hpp"
 
 namespace tdvdc::app {
 
@@ -59,6 +61,10 @@ struct RunResult {
   RunMetrics metrics;
   RunSeries series;
 };
+
+// The scenario's controller `name` with its gains; throws std::invalid_argument for a controller
+// the scenario does not list.
+std::unique_ptr<fw::Controller> makeController(const config::Scenario& scenario, const std::string& name);
 
 // Throws std::invalid_argument for a controller the scenario does not list. With
 // fault_handling monitor and a flight_dir, the flight recorder (2.5 s of cycles) is fed every

@@ -164,11 +164,13 @@ hal::CycleStatus SimulatedDrives::cycle(const hal::BusCommands& commands,
     t.delivered_torque_Nm = tau;
     tau_Nm[j] = tau;
   }
+  const std::int64_t plant_start_ns = plant_clock_ != nullptr ? plant_clock_->now_ns() : 0;
   for (int s = 0; s < options_.substeps; ++s) {
     const fw::JointVec d = disturbanceTorque(options_.disturbance, plant_->time_s());
     if (s == 0) disturbance_Nm_ = d;
     plant_->step(tau_Nm + d);
   }
+  if (plant_clock_ != nullptr) plant_step_ns_ = plant_clock_->now_ns() - plant_start_ns;
   ++cycle_;
   sample(feedback);
   return any_silent ? hal::CycleStatus::kPartial : hal::CycleStatus::kOk;

@@ -8,6 +8,7 @@
 #include <memory>
 #include <random>
 
+#include "tdvdc/firmware/executive.hpp"
 #include "tdvdc/hal/drive_bus.hpp"
 #include "tdvdc/sim_hal/plant.hpp"
 #include "tdvdc/sim_hal/sim_options.hpp"
@@ -44,6 +45,13 @@ class SimulatedDrives final : public hal::DriveBus {
   [[nodiscard]] const SimOptions& options() const noexcept { return options_; }
   [[nodiscard]] std::uint64_t cycleCount() const noexcept { return cycle_; }
 
+  // Times the plant integration inside cycle() on `clock` (null: not timed, the default), so a
+  // caller can report its own cycle without the plant, on its own clock (a SimClock gives 0).
+  // Set-up only; the clock must outlive the drives or be unset.
+  void setPlantStepClock(fw::MonotonicClock* clock) noexcept { plant_clock_ = clock; }
+  // Duration of the last cycle()'s plant integration on that clock [ns]; 0 when not timed.
+  [[nodiscard]] std::int64_t lastPlantStep_ns() const noexcept { return plant_step_ns_; }
+
  private:
   void activateFaults() noexcept;
   void sample(hal::BusFeedback& feedback) noexcept;
@@ -77,6 +85,8 @@ class SimulatedDrives final : public hal::DriveBus {
 
   fw::JointVec disturbance_Nm_ = fw::JointVec::Zero();
   std::uint64_t cycle_ = 0;
+  fw::MonotonicClock* plant_clock_ = nullptr;
+  std::int64_t plant_step_ns_ = 0;
 };
 
 // tau_d(t) of the chosen disturbance.

@@ -1,0 +1,354 @@
+#include "rt_run.hpp"
+
+#include "runner.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <thread>
+
+#include "cpu_dma_latency.hpp"
+#include "flight_recorder_writer.hpp"
+#include "telemetry_log.hpp"
+#include "tdvdc/firmware/baselines.hpp"
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/control_cycle.hpp"
+#include "tdvdc/firmware/fault_monitor.hpp"
+#include "tdvdc/firmware/flight_recorder.hpp"
+#include "tdvdc/firmware/mode_machine.hpp"
+#include "tdvdc/firmware/task_feasibility.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
+#include "tdvdc/firmware/trajectory.hpp"
+#include "tdvdc/hal/posix_clock.hpp"
+#include "tdvdc/hal/rt_setup.hpp"
+#include "tdvdc/hal/sim_clock.hpp"
+#include "tdvdc/hal/watchdog_thread.hpp"
+#include "tdvdc/sim_hal/sim_drives.hpp"
+
+namespace tdvdc::app {
+
+namespace {
+
+// The flight recorder keeps 2 s before the fault plus the aftermath.
+constexpr double kFlightHistory_s = 2.0;
+
+std::atomic<fw::Executive*> g_interruptible{nullptr};
+extern "C" void onInterrupt(int) {
+  // A lock-free atomic load and store: async-signal-safe.
+  if (fw::Executive* e = g_interruptible.load()) e->requestStop();
+}
+
+}  // namespace
+
+// Everything the cycle uses that RtRun's header need not name.
+struct RtRun::Parts {
+  std::unique_ptr<fw::Controller> controller;
+  std::unique_ptr<fw::CubicPath> path;
+  std::unique_ptr<fw::CartesianTask> task;
+  std::unique_ptr<fw::FaultMonitor> monitor;
+  std::unique_ptr<fw::ModeMachine> modes;
+  std::unique_ptr<fw::TaskFeasibility> feasibility;
+  std::unique_ptr<fw::FlightRecorder> recorder;
+  std::unique_ptr<fw::ControlCycle> control;
+  std::unique_ptr<fw::TelemetryRing> ring;
+};
+
+RtRun::RtRun(const config::RunConfig& config, fw::MonotonicClock& clock, RtRunOptions options)
+    : config_(config), options_(options), parts_(std::make_unique<Parts>()) {
+  const config::Scenario& s = config_.scenario;
+  const double T = s.period_s;
+  Parts& p = *parts_;
+  p.controller = makeController(s, config_.controller);
+  drives_ = std::make_unique<sim::SimulatedDrives>(s.plant_model, s.sim);
+  drives_->setPlantStepClock(&clock);
+  p.path = std::make_unique<fw::CubicPath>(s.waypoints);
+  p.task = std::make_unique<fw::CartesianTask>(s.nominal_model, *p.path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+
+  // The executive always detects: fault monitor + mode machine (the scenario's fault_handling
+  // known_instant is a simulated-time device of `tdvdc scenario`), as the runner configures them.
+  fw::MonitorParams monitor_params = s.monitor;
+  monitor_params.period_s = T;
+  monitor_params.torque_feedback_delay_cycles = s.sim.transport_delay_cycles;
+  monitor_params.actuator_effectiveness = monitor_params.actuator_effectiveness || s.detector_d;
+  p.monitor = std::make_unique<fw::FaultMonitor>(monitor_params);
+  fw::ModeParams mode_params = s.modes;
+  mode_params.period_s = T;
+  p.modes = std::make_unique<fw::ModeMachine>(mode_params);
+  p.feasibility = std::make_unique<fw::TaskFeasibility>(s.nominal_model, *p.task, config_.duration_s, s.feasibility);
+
+  fw::ControlCycleParams cycle_params;
+  cycle_params.period_s = T;
+  cycle_params.velocity_filter_hz = s.velocity_filter_hz;
+  p.recorder = std::make_unique<fw::FlightRecorder>(static_cast<std::size_t>(std::llround(kFlightHistory_s / T)) +
+                                                    cycle_params.flight_post_trigger_records);
+  p.control = std::make_unique<fw::ControlCycle>(*p.controller, *p.task, p.monitor.get(), p.modes.get(),
+                                                 p.feasibility.get(), p.recorder.get(), cycle_params);
+  p.ring = std::make_unique<fw::TelemetryRing>();
+  rt_cycle_ = std::make_unique<RtCycle>(*p.control, *p.controller, *drives_, clock, p.ring.get(), drives_.get());
+  executive_ = std::make_unique<fw::Executive>(config_.executive, clock, *rt_cycle_);
+
+  hal::BusFeedback first;
+  drives_->reset(p.task->startJoints() + s.initial_offset_rad, fw::JointVec::Zero(), first);
+  rt_cycle_->start(first);
+  if (options_.keep_wakeup_samples > 0) {
+    wakeup_samples_ns_.assign(options_.keep_wakeup_samples, 0);
+    rt_cycle_->keepWakeupLatencies(wakeup_samples_ns_.data(), wakeup_samples_ns_.size());
+  }
+}
+
+RtRun::~RtRun() {
+  // Threads first: they reference the ring and the recorder.
+  if (logger_) logger_->stop();
+  if (flight_writer_) flight_writer_->stop();
+}
+
+void RtRun::startThreads() {
+  TelemetryLoggerOptions lo;
+  if (options_.telemetry_files) {
+    lo.csv_path = config_.telemetry.csv_path;
+    lo.tdlog_path = config_.telemetry.tdlog_path;
+    for (const std::string& f : {lo.csv_path, lo.tdlog_path}) {
+      const std::filesystem::path dir = std::filesystem::path(f).parent_path();
+      if (!f.empty() && !dir.empty()) std::filesystem::create_directories(dir);
+    }
+  }
+  lo.progress_every_s = config_.telemetry.progress_s;
+  logger_ = std::make_unique<TelemetryLogger>(*parts_->ring, lo);
+  logger_->start();
+  if (options_.flight_recorder_files && !config_.flight_recorder_dir.empty()) {
+    flight_writer_ = std::make_unique<FlightRecorderWriter>(*parts_->recorder, config_.flight_recorder_dir);
+  }
+}
+
+void RtRun::runCycles(std::uint64_t n) {
+  fw::Executive& exec = *executive_;
+  const fw::TelemetryRing& ring = *parts_->ring;
+  const fw::FlightRecorder& recorder = *parts_->recorder;
+  const bool drained = logger_ != nullptr;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::uint64_t i = 0; i < n && !exec.stopRequested(); ++i) {
+    exec.runOnce();
+    if (!options_.lossless) continue;
+    while ((drained && ring.size_approx() + 1 >= fw::TelemetryRing::capacity()) ||
+           (flight_writer_ != nullptr && recorder.frozen())) {
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  }
+  wall_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+RtRunSummary RtRun::finish() {
+  if (finished_) throw std::logic_error("RtRun::finish(): called twice");
+  finished_ = true;
+  if (logger_) logger_->stop();
+  if (flight_writer_) flight_writer_->stop();
+
+  RtRunSummary r;
+  r.run_name = std::filesystem::path(config_.source_path).stem().string();
+  r.scenario = config_.scenario.name;
+  r.controller = config_.controller;
+  r.period_s = config_.scenario.period_s;
+  r.wall_s = wall_s_;
+  const fw::ExecutiveStats& es = executive_->stats();
+  r.cycles = es.cycles;
+  r.overruns = es.overruns;
+  r.max_consecutive_overruns = es.max_consecutive_overruns;
+  r.missed_periods = es.missed_periods;
+  r.consecutive_overrun_faults = es.consecutive_overrun_faults;
+  r.wakeup_latency = es.wakeup_latency;
+  r.cycle = es.cycle;
+  r.stage = es.stage;
+  r.plant_step = rt_cycle_->plantStep();
+  r.write_excl_plant = rt_cycle_->writeExclPlant();
+  r.cycle_excl_plant = rt_cycle_->cycleExclPlant();
+  r.wakeup_samples_ns.assign(wakeup_samples_ns_.begin(),
+                             wakeup_samples_ns_.begin() + static_cast<std::ptrdiff_t>(std::min<std::uint64_t>(
+                                                              wakeup_samples_ns_.size(), es.cycles)));
+  const fw::TelemetryRing& ring = *parts_->ring;
+  r.telemetry_pushed = ring.pushed();
+  r.telemetry_dropped = ring.dropped();
+  if (logger_) {
+    r.telemetry_written = logger_->recordsWritten();
+    r.telemetry_bytes = logger_->bytesWritten();
+    r.telemetry_error = logger_->lastError();
+  }
+  const fw::ControlCycle& cc = rt_cycle_->control();
+  r.final_mode = fw::modeName(cc.mode());
+  r.mode_cycles = rt_cycle_->modeCycles();
+  r.faults.assign(rt_cycle_->faults().begin(), rt_cycle_->faults().begin() + rt_cycle_->faultsKept());
+  r.faults_raised = rt_cycle_->faultsRaised();
+  r.safe_stop_cycle = rt_cycle_->safeStopCycle();
+  if (r.safe_stop_cycle != kNever) r.safe_stop_cause = fw::faultName(rt_cycle_->safeStopCause());
+  r.drives_off_cycle = rt_cycle_->drivesOffSinceCycle();
+  r.watchdog_tripped = rt_cycle_->drivesOff();
+  if (flight_writer_) {
+    for (const auto& f : flight_writer_->files()) r.flight_files.push_back(f.string());
+    r.flight_error = flight_writer_->lastError();
+  }
+  return r;
+}
+
+RtRunSummary runRealtime(const config::RunConfig& config, const RealtimeOptions& options) {
+  if (options.run.lossless) throw std::invalid_argument("runRealtime: lossless would stall the wall-clock loop");
+  hal::PosixClock clock;
+  RtRun run(config, clock, options.run);
+  // Threads first, at normal priority: a thread inherits its creator's SCHED_FIFO.
+  run.startThreads();
+  hal::WatchdogThreadOptions wo;
+  // Above the loop, so a runaway SCHED_FIFO loop cannot starve its own watchdog.
+  if (config.rt.fifo_priority > 0) wo.fifo_priority = std::min(99, config.rt.fifo_priority + 1);
+  hal::WatchdogThread watchdog(config.executive, run.executive().heartbeat(), run.rtCycle(), wo);
+
+  hal::RtSetupOptions ro;
+  ro.enforce = config.rt.enforce;
+  ro.lock_memory = config.rt.lock_memory;
+  ro.fifo_priority = config.rt.fifo_priority;
+  ro.cpu = config.rt.cpu;
+  const hal::RtSetupReport report = hal::applyRtSetup(ro);  // enforce: throws, ~RtRun stops the threads
+  if (options.print_setup) {
+    std::printf("real-time set-up (%s):\n%s", config.rt.enforce ? "enforce" : "permissive", hal::describe(report).c_str());
+    std::fflush(stdout);
+  }
+  std::optional<CpuDmaLatencyHold> dma;
+  if (options.hold_cpu_dma_latency) dma.emplace(0);
+
+  if (options.watchdog) watchdog.start();
+  g_interruptible.store(&run.executive());
+  void (*previous)(int) = std::signal(SIGINT, onInterrupt);
+  const std::uint64_t cycles = options.cycles > 0 ? options.cycles
+                                                  : static_cast<std::uint64_t>(std::llround(config.duration_s / config.scenario.period_s));
+  run.runCycles(cycles);
+  std::signal(SIGINT, previous == SIG_ERR ? SIG_DFL : previous);
+  g_interruptible.store(nullptr);
+  watchdog.stop();
+  const std::string dma_text = !dma ? "not requested" : dma->held() ? "held at 0 us" : dma->error();
+  dma.reset();
+  // Back to normal scheduling for the wind-down (draining, writing, printing).
+  sched_param sp{};
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+
+  RtRunSummary r = run.finish();
+  r.wall_clock = true;
+  r.rt_setup = hal::describe(report);
+  r.rt_setup_ok = report.allOk();
+  r.cpu_dma_latency = dma_text;
+  if (watchdog.tripped()) r.watchdog_tripped = true;
+  return r;
+}
+
+RtRunSummary runSimulated(const config::RunConfig& config, std::uint64_t cycles) {
+  hal::SimClock clock;
+  RtRunOptions o;
+  o.lossless = true;
+  RtRun run(config, clock, o);
+  run.startThreads();
+  run.runCycles(cycles);
+  return run.finish();
+}
+
+namespace {
+
+std::string us(std::int64_t ns) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", static_cast<double>(ns) * 1e-3);
+  return b;
+}
+
+std::string row(const char* name, const fw::TimingStats& s) {
+  char b[200];
+  std::snprintf(b, sizeof b, "  %-22s %9s %9s %9s %9s\n", name, us(s.percentile_ns(50)).c_str(),
+                us(s.percentile_ns(99)).c_str(), us(s.percentile_ns(99.9)).c_str(), us(s.max_ns()).c_str());
+  return b;
+}
+
+}  // namespace
+
+std::string formatSummary(const RtRunSummary& r) {
+  std::string out;
+  char b[512];
+  const double T = r.period_s;
+  std::snprintf(b, sizeof b, "%s: scenario %s, controller %s, %s, period %.0f us\n", r.run_name.c_str(),
+                r.scenario.c_str(), r.controller.c_str(), r.wall_clock ? "wall clock" : "simulated time (SimClock)",
+                T * 1e6);
+  out += b;
+  std::snprintf(b, sizeof b,
+                "cycles %llu (%.4f s of control), %.3f s wall; overruns %llu (max consecutive %llu, "
+                "consecutive-overrun faults %llu), missed periods %llu\n",
+                static_cast<unsigned long long>(r.cycles), static_cast<double>(r.cycles) * T, r.wall_s,
+                static_cast<unsigned long long>(r.overruns), static_cast<unsigned long long>(r.max_consecutive_overruns),
+                static_cast<unsigned long long>(r.consecutive_overrun_faults),
+                static_cast<unsigned long long>(r.missed_periods));
+  out += b;
+  std::snprintf(b, sizeof b, "wake-up latency [us]: p50 %s, p99 %s, max %s\n", us(r.wakeup_latency.percentile_ns(50)).c_str(),
+                us(r.wakeup_latency.percentile_ns(99)).c_str(), us(r.wakeup_latency.max_ns()).c_str());
+  out += b;
+  std::snprintf(b, sizeof b, "timing [us]              %9s %9s %9s %9s\n", "p50", "p99", "p99.9", "max");
+  out += b;
+  for (std::size_t s = 0; s < fw::kNumStages; ++s) {
+    const auto stage = static_cast<fw::Stage>(s);
+    out += row(stage == fw::Stage::kWrite ? "write (incl. plant)" : fw::stageName(stage), r.stage[s]);
+  }
+  out += row("  plant step", r.plant_step);
+  out += row("  write excl. plant", r.write_excl_plant);
+  out += row("cycle (incl. plant)", r.cycle);
+  out += row("cycle excl. plant", r.cycle_excl_plant);
+  out += "  (percentiles: upper edges of 1.6 %-wide histogram bins; cycle = wake-up to end of telemetry publish)\n";
+  std::snprintf(b, sizeof b, "telemetry: pushed %llu, dropped %llu, written %llu (%.1f MB)%s%s\n",
+                static_cast<unsigned long long>(r.telemetry_pushed), static_cast<unsigned long long>(r.telemetry_dropped),
+                static_cast<unsigned long long>(r.telemetry_written), static_cast<double>(r.telemetry_bytes) * 1e-6,
+                r.telemetry_error.empty() ? "" : "; ERROR: ", r.telemetry_error.c_str());
+  out += b;
+  std::snprintf(b, sizeof b, "modes [cycles]: fully_actuated %llu, underactuated %llu, safe_stop %llu, latched %llu; final mode %s\n",
+                static_cast<unsigned long long>(r.mode_cycles[0]), static_cast<unsigned long long>(r.mode_cycles[1]),
+                static_cast<unsigned long long>(r.mode_cycles[2]), static_cast<unsigned long long>(r.mode_cycles[3]),
+                r.final_mode.c_str());
+  out += b;
+  std::snprintf(b, sizeof b, "faults: %llu confirmed%s\n", static_cast<unsigned long long>(r.faults_raised),
+                r.faults_raised == 0 ? "" : ":");
+  out += b;
+  for (const RtFault& f : r.faults) {
+    const std::string joint = f.event.joint >= 0 ? ", joint " + std::to_string(f.event.joint + 1) : "";
+    std::snprintf(b, sizeof b, "  %s (0x%03x)%s, cycle %llu, t = %.4f s\n", fw::faultName(f.event.code),
+                  static_cast<unsigned>(f.event.code), joint.c_str(), static_cast<unsigned long long>(f.event.cycle), f.t_s);
+    out += b;
+  }
+  if (r.safe_stop_cycle != kNever) {
+    std::snprintf(b, sizeof b, "safe stop: from cycle %llu, cause %s\n", static_cast<unsigned long long>(r.safe_stop_cycle),
+                  r.safe_stop_cause.c_str());
+  } else {
+    std::snprintf(b, sizeof b, "safe stop: none\n");
+  }
+  out += b;
+  if (r.wall_clock) {
+    if (r.watchdog_tripped && r.drives_off_cycle != kNever) {
+      std::snprintf(b, sizeof b, "watchdog: TRIPPED; zero torque + disable + brake from cycle %llu\n",
+                    static_cast<unsigned long long>(r.drives_off_cycle));
+    } else {
+      std::snprintf(b, sizeof b, "watchdog: %s\n", r.watchdog_tripped ? "TRIPPED (after the last cycle)" : "not tripped");
+    }
+    out += b;
+  }
+  if (!r.flight_files.empty() || !r.flight_error.empty()) {
+    out += "flight recorder:";
+    for (const auto& f : r.flight_files) out += " " + f;
+    if (!r.flight_error.empty()) out += " ERROR: " + r.flight_error;
+    out += "\n";
+  }
+  std::snprintf(b, sizeof b, "run complete: %llu cycles, final mode %s, %llu fault(s), %llu overrun(s), %llu dropped\n",
+                static_cast<unsigned long long>(r.cycles), r.final_mode.c_str(),
+                static_cast<unsigned long long>(r.faults_raised), static_cast<unsigned long long>(r.overruns),
+                static_cast<unsigned long long>(r.telemetry_dropped));
+  out += b;
+  return out;
+}
+
+}  // namespace tdvdc::app
