@@ -182,6 +182,41 @@ fw::TdVdcParams exactParams() {
   return p;
 }
 
+TEST(TdVdc, LinearTheorem1CorrectionEqualsTheVerifyingRecursion) {
+  // The real-time path corrects the torques linearly after solving Theorem 1; the studies
+  // recompute them by a full recursion. Same state, same steps: the same torques.
+  const fw::RobotModel model = test::paperModel();
+  fw::TdVdcParams slow;
+  slow.gamma = 1.2;
+  slow.kj_Nms_per_rad = 0.5;
+  fw::TdVdcParams fast = slow;
+  fast.verify_theorem1 = false;
+  fw::TdVdcController a(model, slow), b(model, fast);
+  const fw::JointVec q = test::loadedPose();
+  fw::JointVec qd;
+  qd << 0.1, -0.2, 0.3, 0.4, -0.5, 0.6;
+  for (fw::JointMask passive : {fw::JointMask{1u << 4}, fw::JointMask{(1u << 1) | (1u << 5)}}) {
+    a.reset(q, qd, fw::JointVec::Constant(1.0));
+    b.reset(q, qd, fw::JointVec::Constant(1.0));
+    a.setPassive(passive, q, qd);
+    b.setPassive(passive, q, qd);
+    fw::ControlInput in;
+    in.q_rad = q;
+    in.qd_rad_s = qd;
+    in.ref.q_rad = q + fw::JointVec::Constant(0.01);
+    in.ref.qd_rad_s = qd;
+    in.ref.qdd_rad_s2 = fw::JointVec::Constant(0.3);
+    fw::ControlOutput oa, ob;
+    for (int k = 0; k < 5; ++k) {
+      a.step(in, oa);
+      b.step(in, ob);
+      EXPECT_LE((oa.tau_required_Nm - ob.tau_required_Nm).cwiseAbs().maxCoeff(), 1e-9) << int(passive) << " step " << k;
+      EXPECT_LE(ob.passive_required_torque_max_Nm, 1e-9);
+      in.q_rad += 1e-4 * in.qd_rad_s;
+    }
+  }
+}
+
 TEST(TdVdc, TracksFullyActuatedThenWithJoint5Passive) {
   const TrackResult r = track(exactParams(), 2.0, 4.0, 1u << 4);
   std::printf("RMS active-joint error: before %.2e rad, after %.2e rad; Theorem-1 residual %.2e N m; "

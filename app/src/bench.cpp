@@ -113,14 +113,18 @@ std::string json(const Stats& s) {
 // closed loop on the simulated drives of the paper scenario so that the states are real ones;
 // from the fault on, the step is the underactuated one.
 struct StepTiming {
-  std::vector<double> full_us, under_us;
+  std::vector<double> full_us, under_us;          // task + IK + TD-VDC
+  std::vector<double> ctl_full_us, ctl_under_us;  // TD-VDC's step alone
 };
 
 StepTiming timeControlSteps(const config::Scenario& s, int cycles) {
   sim::SimulatedDrives drives(s.plant_model, s.sim);
   const fw::CubicPath path(s.waypoints);
   fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
-  fw::TdVdcController ctl(s.nominal_model, *s.controllers.td_vdc);
+  // The real-time path's setting (tdvdc run): the Theorem-1 verification recursion is off.
+  fw::TdVdcParams tp = *s.controllers.td_vdc;
+  tp.verify_theorem1 = false;
+  fw::TdVdcController ctl(s.nominal_model, tp);
   hal::BusFeedback fb;
   const fw::JointVec q0 = task.startJoints();
   drives.reset(q0, fw::JointVec::Zero(), fb);
@@ -148,10 +152,19 @@ StepTiming timeControlSteps(const config::Scenario& s, int cycles) {
     }
     task.update(static_cast<double>(k) * s.period_s, passive, in.q_rad, in.qd_rad_s, ref);
     in.ref = ref;
+    const auto t1 = Clock::now();
     ctl.step(in, o);
-    const double us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
-    if (k >= fault - cycles && k < fault) out.full_us.push_back(us);
-    if (k >= fault) out.under_us.push_back(us);
+    const auto t2 = Clock::now();
+    const double us = std::chrono::duration<double, std::micro>(t2 - t0).count();
+    const double ctl_us = std::chrono::duration<double, std::micro>(t2 - t1).count();
+    if (k >= fault - cycles && k < fault) {
+      out.full_us.push_back(us);
+      out.ctl_full_us.push_back(ctl_us);
+    }
+    if (k >= fault) {
+      out.under_us.push_back(us);
+      out.ctl_under_us.push_back(ctl_us);
+    }
     for (std::size_t j = 0; j < 6; ++j) cmd.drive[j] = {o.tau_Nm[static_cast<int>(j)], passive == 0 || j != 4, false};
     drives.cycle(cmd, fb);
   }
@@ -370,10 +383,12 @@ int main(int argc, char** argv) {
       line("ours (RNEA)", ours);
       line("MuJoCo mj_inverse", mj);
       line("Orocos KDL ChainIdSolver_RNE", kd);
-      std::printf("  ratios of medians: ours/MuJoCo %.2f, ours/KDL %.2f; TD-VDC step / our RNEA: underactuated %.1f,"
-                  " fully actuated %.1f\n",
+      std::printf("  ratios of medians: ours/MuJoCo %.2f, ours/KDL %.2f; step incl. task + IK / our RNEA: underactuated"
+                  " %.1f, fully actuated %.1f; TD-VDC step alone / our RNEA: underactuated %.1f (%.3f us), fully"
+                  " actuated %.1f (%.3f us)\n",
                   median(ours) / median(mj), median(ours) / median(kd), under.median / median(ours),
-                  full.median / median(ours));
+                  full.median / median(ours), median(steps.ctl_under_us) / median(ours), median(steps.ctl_under_us),
+                  median(steps.ctl_full_us) / median(ours), median(steps.ctl_full_us));
     }
 
     // What the fault monitor, mode machine and feasibility lookup add to the control step (issue 4:
@@ -446,11 +461,13 @@ int main(int argc, char** argv) {
                   "\"wakeup_latency_us\": {\"ours\": %s, \"cyclictest\": %s, \"ours_without_watchdog\": %s}, "
                   "\"wakeup_p99_ratio\": %s, "
                   "\"telemetry_dropped\": %s, "
+                  "\"tdvdc_step_us\": {\"fully_actuated\": %.4f, \"underactuated\": %.4f}, "
                   "\"monitor_overhead_us\": {\"step_without\": %.3f, \"step_with\": %.3f, \"added_median\": %.3f, "
                   "\"switch_cycle\": %.3f}}\n",
                   json(under).c_str(), json(full).c_str(), rtf_median[0], rtf_median[1], median(ours), median(mj),
                   median(kd), json(cyc.excl_plant_us).c_str(), json(ours_wake.stats).c_str(), json(cyclictest).c_str(),
-                  json(ours_nowd.stats).c_str(), ratio_text, tele_text.c_str(), mon.step_without_us_median,
+                  json(ours_nowd.stats).c_str(), ratio_text, tele_text.c_str(), median(steps.ctl_full_us),
+                  median(steps.ctl_under_us), mon.step_without_us_median,
                   mon.step_with_us_median, mon.added_us_median, mon.switch_cycle_us);
     } else {
       if (cyclictest) {

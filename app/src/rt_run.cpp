@@ -67,7 +67,12 @@ RtRun::RtRun(const config::RunConfig& config, fw::MonotonicClock& clock, RtRunOp
   const config::Scenario& s = config_.scenario;
   const double T = s.period_s;
   Parts& p = *parts_;
-  p.controller = makeController(s, config_.controller);
+  {
+    // The real-time path runs without the Theorem-1 verification recursion (TdVdcParams).
+    config::Scenario fast = s;
+    if (fast.controllers.td_vdc) fast.controllers.td_vdc->verify_theorem1 = false;
+    p.controller = makeController(fast, config_.controller);
+  }
   drives_ = std::make_unique<sim::SimulatedDrives>(s.plant_model, s.sim);
   drives_->setPlantStepClock(&clock);
   p.path = std::make_unique<fw::CubicPath>(s.waypoints);

@@ -291,10 +291,16 @@ void TdVdcController::step(const ControlInput& in, ControlOutput& out) noexcept 
     }
     const BoundedVec qddr_P = Mpp.llt().solve(rhs);
     for (int a = 0; a < n; ++a) qddr[idx[a]] = qddr_P[a];
-    // Recompute with the solved motion (not by the linear correction), so the passive rows'
-    // residual below is an honest check of Theorem 1.
-    requiredTorques(q, qd, qdr, qddr, tau);
-    tau += H_hat_;
+    if (params_.verify_theorem1) {
+      // Validation: a full recursion with the solved motion, so the passive rows' residual
+      // below is an independent check of Theorem 1 (one more link pass).
+      requiredTorques(q, qd, qdr, qddr, tau);
+      tau += H_hat_;
+    } else {
+      // tau is affine in qddr with slope Mbar + Imbar, whose passive columns are cols[]: the
+      // solved motion's torques are this correction, exactly up to rounding.
+      for (int a = 0; a < n; ++a) tau += cols[a] * qddr_P[a];
+    }
     for (int a = 0; a < n; ++a) {
       residual = std::max(residual, std::abs(tau[idx[a]]));
       qdr_passive_[idx[a]] += T * qddr_P[a];

@@ -41,6 +41,10 @@ struct TdVdcParams {
   double friction_smoothing_rad_s = 1e-3;  // sign(x) ~ tanh(x / eps)
   double velocity_filter_hz = 0.0;  // first-order low-pass on measured velocity; 0 = off
   double tde_filter_hz = 0.0;       // first-order low-pass on H_hat; 0 = off
+  // Underactuated: after solving Theorem 1, recompute the torques by a full recursion (an
+  // independent check, reported as ControlOutput::passive_required_torque_max_Nm) instead of the
+  // exact linear correction (one link pass less). On in the simulated studies, off in `tdvdc run`.
+  bool verify_theorem1 = true;
 };
 
 // Throws std::invalid_argument naming the parameter, its value and the allowed range.
