@@ -1,0 +1,120 @@
+// The real-time path makes no system call: a forked child sets everything up, then installs a
+// seccomp filter on itself that traps every system call but exit, and runs the whole control
+// cycle (task, TD-VDC, fault monitor with d's probe, mode machine, feasibility, flight recorder)
+// and the in-process simulated drives through fully actuated -> underactuated -> safe stop ->
+// latched. Simulated time: the clock is not read, so no clock call is expected either (on real
+// hardware clock_gettime is a vDSO call and clock_nanosleep the one sleep). A trapped call's
+// number is handed to the parent through shared memory.
+#include <gtest/gtest.h>
+
+#include <linux/filter.h>
+#include <linux/seccomp.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstddef>
+
+#include "config/scenario_file.hpp"
+#include "tdvdc/firmware/control_cycle.hpp"
+#include "tdvdc/sim_hal/sim_drives.hpp"
+#include "test_support.hpp"
+
+namespace tdvdc {
+namespace {
+
+volatile long* g_trapped = nullptr;  // shared with the parent: the first trapped syscall number
+
+void onSigsys(int, siginfo_t* info, void*) {
+  if (g_trapped != nullptr && *g_trapped < 0) *g_trapped = info->si_syscall;
+  syscall(SYS_exit_group, 3);  // allowed by the filter
+}
+
+bool installFilter() {
+  sock_filter filter[] = {
+      BPF_STMT(BPF_LD | BPF_W | BPF_ABS, static_cast<unsigned>(offsetof(seccomp_data, nr))),
+      BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, SYS_exit_group, 0, 1),
+      BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_ALLOW),
+      BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, SYS_exit, 0, 1),
+      BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_ALLOW),
+      BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, SYS_rt_sigreturn, 0, 1),
+      BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_ALLOW),
+      BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_TRAP),
+  };
+  sock_fprog prog{static_cast<unsigned short>(sizeof(filter) / sizeof(filter[0])), filter};
+  if (prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0) return false;
+  return syscall(SYS_seccomp, SECCOMP_SET_MODE_FILTER, 0, &prog) == 0;
+}
+
+TEST(NoSyscall, ControlCycleAndSimulatedDrivesThroughEveryMode) {
+  auto* shared = static_cast<long*>(mmap(nullptr, 4096, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0));
+  ASSERT_NE(shared, MAP_FAILED);
+  shared[0] = -1;  // trapped syscall
+  shared[1] = 0;   // modes visited (bits)
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    // Child: everything that may allocate or open files happens before the filter.
+    config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
+    s.sim.faults.clear();
+    for (int joint : {5, 6}) {
+      sim::FaultSpec f;
+      f.joint = joint;
+      f.kind = sim::FaultKind::kActuatorDeadReported;
+      f.at_cycle = joint == 5 ? 5000 : 15000;
+      s.sim.faults.push_back(f);
+    }
+    fw::TdVdcParams tp = *s.controllers.td_vdc;
+    tp.verify_theorem1 = false;  // the real-time path's setting
+    fw::TdVdcController ctl(s.nominal_model, tp);
+    sim::SimulatedDrives drives(s.plant_model, s.sim);
+    const fw::CubicPath path = config::scenarioPath(s);
+    fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+    fw::MonitorParams mp;
+    mp.actuator_effectiveness = true;
+    fw::FaultMonitor monitor(mp);
+    fw::ModeMachine modes(fw::ModeParams{});
+    const fw::TaskFeasibility feasibility(s.nominal_model, task, s.duration_s, s.feasibility);
+    fw::FlightRecorder recorder(25000);
+    fw::ControlCycle cycle(ctl, task, &monitor, &modes, &feasibility, &recorder, fw::ControlCycleParams{});
+    hal::BusFeedback fb;
+    drives.reset(task.startJoints(), fw::JointVec::Zero(), fb);
+    fw::DriveSamples samples;
+    for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
+    cycle.reset(samples);
+    fw::CycleCommands cmd;
+    hal::BusCommands bc;
+    g_trapped = shared;
+    struct sigaction sa {};
+    sa.sa_sigaction = onSigsys;
+    sa.sa_flags = SA_SIGINFO;
+    sigaction(SIGSYS, &sa, nullptr);
+    if (!installFilter()) syscall(SYS_exit_group, 4);
+    long visited = 0;
+    for (long k = 0; k < 25000; ++k) {
+      for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
+      cycle.step(samples, 1e-4 * static_cast<double>(k), 1e-4, cmd);
+      visited |= 1L << static_cast<int>(cycle.mode());
+      for (int j = 0; j < 6; ++j) {
+        bc.drive[static_cast<std::size_t>(j)] = {cmd.tau_Nm[j], fw::inMask(cmd.enable, j), false, fw::inMask(cmd.brake, j)};
+      }
+      drives.cycle(bc, fb);
+    }
+    shared[1] = visited;
+    syscall(SYS_exit_group, 0);  // no atexit handlers, no flushing: nothing but the exit call
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "the child died by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  EXPECT_NE(WEXITSTATUS(status), 4) << "could not install the seccomp filter";
+  EXPECT_EQ(shared[0], -1) << "the cycle made system call number " << shared[0] << " (see asm/unistd_64.h)";
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_EQ(shared[1], 0b1111) << "every mode visited";
+  munmap(shared, 4096);
+}
+
+}  // namespace
+}  // namespace tdvdc
