@@ -178,7 +178,8 @@ std::string refusal(const std::string& text) {
 
 TEST(ScenarioFile, ShippedScenariosLoad) {
   for (const char* f : {"paper_ur10_j5", "paper_ur10_j5_ideal", "paper_ur10_j5_realistic", "paper_ur10_j5_1khz",
-                        "paper_ur10_j5_free", "paper_ur10_j5_detect"}) {
+                        "paper_ur10_j5_free", "paper_ur10_j5_detect", "paper_ur10_j5_realistic_detect",
+                        "paper_ur10_j5_healthy"}) {
     EXPECT_NO_THROW(config::loadScenario(test::kDataDir + "/scenarios/" + f + ".yaml")) << f;
   }
 }
