@@ -10,7 +10,7 @@ function(tdvdc_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE tdvdc_config sim_hal firmware GTest::gtest_main GTest::gmock tdvdc_warnings)
   target_compile_definitions(${name} PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${TDVDC_TEST_PROPERTIES})
 endfunction()
 
 tdvdc_test(test_model_file test_model_file.cpp)
@@ -59,6 +59,11 @@ tdvdc_test(test_executive test_executive.cpp)
 target_link_libraries(test_executive PRIVATE hal tdvdc_alloc_counter Threads::Threads)
 tdvdc_test(test_fault_handling test_fault_handling.cpp)
 target_link_libraries(test_fault_handling PRIVATE tdvdc_app)
+# Long system runs (minutes in release, ~30 min under the sanitizers): label "long".
+set(TDVDC_TEST_PROPERTIES LABELS long)
+tdvdc_test(test_long_runs test_long_runs.cpp)
+unset(TDVDC_TEST_PROPERTIES)
+target_link_libraries(test_long_runs PRIVATE tdvdc_app)
 
 # The real-time run mode (issue 5): run files, determinism, no allocation over every mode, the
 # overrun reaction, the watchdog's trip; then a 10 s wall-clock run of the example run file at

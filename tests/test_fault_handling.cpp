@@ -1,7 +1,7 @@
-// Fault handling end to end on the paper's case study (issue 4): the fault matrix meets its
-// numbers, an infeasible task ends in a braked stop within UR's 500 ms, two dead actuators one
-// after the other are handled, a 10-minute fault-free run with realistic sensing raises nothing,
-// and bad fault-handling settings are refused at load.
+// Fault handling end to end on the paper's case study (issue 4; the fault matrix and the 10-minute
+// run are in test_long_runs.cpp): an infeasible task ends in a braked stop within UR's 500 ms, two dead actuators one
+// after the other are handled, an operator reset is bumpless, and bad fault-handling settings
+// are refused at load.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -42,49 +42,6 @@ std::string replaced(std::string text, const std::string& from, const std::strin
   return text;
 }
 
-// Faults the drive itself reports (a), a torque measurement shows (b) or the bus shows (c).
-bool visibleToAtoC(const app::FaultCase& c) {
-  return c.kind == "actuator_dead_reported" || c.kind == "drive_silent" || (c.kind == "torque_capped" && c.torque_feedback);
-}
-
-TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
-  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
-  app::FaultMatrixOptions o;
-  const std::vector<app::FaultCase> cases = app::computeFaultMatrix(s, o);
-  const app::FaultMatrixSummary sum = app::summarize(cases);
-  EXPECT_EQ(sum.cases, 2 + 2 * 6 * 5 * 3);
-  long worst_ac = 0, worst_de = 0;
-  for (const app::FaultCase& c : cases) {
-    SCOPED_TRACE(std::to_string(c.joint) + " " + c.kind + (c.torque_feedback ? " with" : " without") +
-                 " torque feedback at " + std::to_string(c.t_fault_s) + " s");
-    EXPECT_TRUE(c.error.empty()) << c.error;
-    EXPECT_NE(c.outcome, "lost") << "reaction " << c.reaction << ", stop " << c.stop_time_s << " s";
-    EXPECT_FALSE(c.false_detection) << c.fault_code;
-    if (c.joint == 0) continue;
-    EXPECT_TRUE(c.detected);
-    if (visibleToAtoC(c)) {
-      EXPECT_LE(c.detection_latency_cycles, 10) << c.fault_code;
-      worst_ac = std::max(worst_ac, c.detection_latency_cycles);
-    } else {
-      EXPECT_LE(c.detection_latency_cycles, 200) << c.fault_code;
-      worst_de = std::max(worst_de, c.detection_latency_cycles);
-    }
-    if (c.outcome == "stopped") {
-      EXPECT_LE(c.stop_time_s, 0.5);
-    }
-    // A dead wrist actuator on this path: the arm keeps tracking (issue 4: <= 1 mm).
-    if ((c.joint == 5 || c.joint == 6) && c.kind == "actuator_dead_reported") {
-      EXPECT_EQ(c.outcome, "tracking");
-      EXPECT_LE(c.post_fault_cart_rmse_m, 1e-3);
-    }
-  }
-  EXPECT_EQ(sum.detected, sum.faults);
-  EXPECT_EQ(sum.false_detections, 0);
-  EXPECT_EQ(sum.lost, 0);
-  std::printf("fault matrix: %d cases, %d/%d detected, %d false, %d lost; worst latency a-c %ld, d-e %ld cycles\n",
-              sum.cases, sum.detected, sum.faults, sum.false_detections, sum.lost, worst_ac, worst_de);
-}
-
 TEST(FaultHandling, DeadShoulderIsInfeasibleAndTheArmStopsBraked) {
   // Joint 2 carries the arm: left passive it falls (the feasibility check's passive-load test),
   // so the arm stops on the ramp, the shoulder's brake holds it, and the mode latches.
@@ -121,27 +78,6 @@ TEST(FaultHandling, FiveThenSixStopsWithinTheEnvelope) {
   EXPECT_LE(m.stopped_at_s - m.stop_started_at_s, 0.5);
   EXPECT_EQ(m.final_mode, "latched");
   EXPECT_LE(m.post_fault_cart_rmse_m, 1e-3);  // tracking between the two faults
-}
-
-TEST(FaultHandling, TenMinutesFaultFreeWithRealisticSensingRaiseNothing) {
-  // Realistic sensing (quantised noisy encoders, differentiated velocity, torque steps, one
-  // period of delay, friction, an unmodelled 2 kg payload), disturbance (33), the CB3 plant
-  // against the paper's model, every detector on: the pick-and-place cycle repeated for 600 s.
-  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic_detect.yaml");
-  s.sim.faults.clear();
-  ASSERT_EQ(s.waypoints.size(), 5u);  // start, 4 legs, back at the start at 6 s
-  const int repeats = 100;
-  s.path_repeats = repeats;
-  s.duration_s = 6.0 * repeats;
-  const app::RunResult r = app::runController(s, "td_vdc", 1000000);
-  const auto& m = r.metrics;
-  std::printf("600 s fault-free, realistic: detected %s on joint %d at %.4f s; final mode %s; RMSe %.3f %.3f %.3f mm; "
-              "probe: min response ratio %.3f (threshold 0.5), max command boost %.3f (threshold 2)\n",
-              m.detected_code.c_str(), m.detected_joint, m.detected_at_s, m.final_mode.c_str(), 1e3 * m.rmse_m[0],
-              1e3 * m.rmse_m[1], 1e3 * m.rmse_m[2], m.min_probe_ratio, m.max_probe_boost);
-  EXPECT_TRUE(m.finite);
-  EXPECT_LT(m.detected_at_s, 0.0) << m.detected_code << " on joint " << m.detected_joint;
-  EXPECT_EQ(m.final_mode, "fully_actuated");
 }
 
 // ---- bad fault-handling settings ----------------------------------------------------------
