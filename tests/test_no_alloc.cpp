@@ -10,8 +10,7 @@
 #include "tdvdc/firmware/baselines.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
-#include "config/scenario_file.hpp"
-#include "tdvdc/firmware/control_cycle.hpp"
+#include "firmware_loop.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 #include "test_support.hpp"
 
@@ -121,51 +120,21 @@ TEST(NoAllocation, ControlCycleThroughDetectionSwitchSafeStopAndLatch) {
   // The whole firmware cycle (task, TD-VDC, every detector with d's probe, the mode machine, the
   // feasibility lookup, the flight recorder) across fully actuated -> underactuated (joint 5) ->
   // safe stop (joint 6 too) -> latched, with the brakes acting in the simulated drives.
-  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
-  s.sim.faults.clear();
-  for (int joint : {5, 6}) {
-    sim::FaultSpec f;
-    f.joint = joint;
-    f.kind = sim::FaultKind::kActuatorDeadReported;
-    f.at_cycle = joint == 5 ? 5000 : 15000;
-    s.sim.faults.push_back(f);
-  }
-  fw::TdVdcController ctl(s.nominal_model, *s.controllers.td_vdc);
-  sim::SimulatedDrives drives(s.plant_model, s.sim);
-  const fw::CubicPath path = config::scenarioPath(s);
-  fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
-  fw::MonitorParams mp;
-  mp.actuator_effectiveness = true;
-  fw::FaultMonitor monitor(mp);
-  fw::ModeMachine modes(fw::ModeParams{});
-  const fw::TaskFeasibility feasibility(s.nominal_model, task, s.duration_s, s.feasibility);
-  fw::FlightRecorder recorder(25000);
-  fw::ControlCycle cycle(ctl, task, &monitor, &modes, &feasibility, &recorder, fw::ControlCycleParams{});
-  hal::BusFeedback fb;
-  drives.reset(task.startJoints(), fw::JointVec::Zero(), fb);
-  fw::DriveSamples samples;
-  for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
-  cycle.reset(samples);
-  fw::CycleCommands cmd;
-  hal::BusCommands bc;
+  // Set-up (allocating) outside the counted scope.
+  auto loop = std::make_unique<test::FirmwareLoop>();
   bool saw[4] = {false, false, false, false};
   test::CountAllocations count;
   {
     [[maybe_unused]] const EigenNoMalloc guard;
     for (long k = 0; k < 25000; ++k) {
-      for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
-      cycle.step(samples, 1e-4 * static_cast<double>(k), 1e-4, cmd);
-      saw[static_cast<int>(cycle.mode())] = true;
-      for (int j = 0; j < 6; ++j) {
-        bc.drive[static_cast<std::size_t>(j)] = {cmd.tau_Nm[j], fw::inMask(cmd.enable, j), false, fw::inMask(cmd.brake, j)};
-      }
-      drives.cycle(bc, fb);
+      loop->step();
+      saw[static_cast<int>(loop->cycle.mode())] = true;
     }
   }
   EXPECT_EQ(count.allocations(), 0);
   EXPECT_EQ(count.frees(), 0);
   EXPECT_TRUE(saw[0] && saw[1] && saw[2] && saw[3]) << "every mode visited";
-  EXPECT_TRUE(recorder.frozen());
+  EXPECT_TRUE(loop->recorder.frozen());
 }
 
 }  // namespace

@@ -18,10 +18,7 @@
 #include <csignal>
 #include <cstddef>
 
-#include "config/scenario_file.hpp"
-#include "tdvdc/firmware/control_cycle.hpp"
-#include "tdvdc/sim_hal/sim_drives.hpp"
-#include "test_support.hpp"
+#include "firmware_loop.hpp"
 
 namespace tdvdc {
 namespace {
@@ -58,35 +55,7 @@ TEST(NoSyscall, ControlCycleAndSimulatedDrivesThroughEveryMode) {
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     // Child: everything that may allocate or open files happens before the filter.
-    config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
-    s.sim.faults.clear();
-    for (int joint : {5, 6}) {
-      sim::FaultSpec f;
-      f.joint = joint;
-      f.kind = sim::FaultKind::kActuatorDeadReported;
-      f.at_cycle = joint == 5 ? 5000 : 15000;
-      s.sim.faults.push_back(f);
-    }
-    fw::TdVdcParams tp = *s.controllers.td_vdc;
-    tp.verify_theorem1 = false;  // the real-time path's setting
-    fw::TdVdcController ctl(s.nominal_model, tp);
-    sim::SimulatedDrives drives(s.plant_model, s.sim);
-    const fw::CubicPath path = config::scenarioPath(s);
-    fw::CartesianTask task(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
-    fw::MonitorParams mp;
-    mp.actuator_effectiveness = true;
-    fw::FaultMonitor monitor(mp);
-    fw::ModeMachine modes(fw::ModeParams{});
-    const fw::TaskFeasibility feasibility(s.nominal_model, task, s.duration_s, s.feasibility);
-    fw::FlightRecorder recorder(25000);
-    fw::ControlCycle cycle(ctl, task, &monitor, &modes, &feasibility, &recorder, fw::ControlCycleParams{});
-    hal::BusFeedback fb;
-    drives.reset(task.startJoints(), fw::JointVec::Zero(), fb);
-    fw::DriveSamples samples;
-    for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
-    cycle.reset(samples);
-    fw::CycleCommands cmd;
-    hal::BusCommands bc;
+    auto* loop = new test::FirmwareLoop();  // never freed: the child leaves by exit_group
     g_trapped = shared;
     struct sigaction sa {};
     sa.sa_sigaction = onSigsys;
@@ -95,13 +64,8 @@ TEST(NoSyscall, ControlCycleAndSimulatedDrivesThroughEveryMode) {
     if (!installFilter()) syscall(SYS_exit_group, 4);
     long visited = 0;
     for (long k = 0; k < 25000; ++k) {
-      for (std::size_t j = 0; j < 6; ++j) samples[j] = hal::toDriveSample(fb.drive[j]);
-      cycle.step(samples, 1e-4 * static_cast<double>(k), 1e-4, cmd);
-      visited |= 1L << static_cast<int>(cycle.mode());
-      for (int j = 0; j < 6; ++j) {
-        bc.drive[static_cast<std::size_t>(j)] = {cmd.tau_Nm[j], fw::inMask(cmd.enable, j), false, fw::inMask(cmd.brake, j)};
-      }
-      drives.cycle(bc, fb);
+      loop->step();
+      visited |= 1L << static_cast<int>(loop->cycle.mode());
     }
     shared[1] = visited;
     syscall(SYS_exit_group, 0);  // no atexit handlers, no flushing: nothing but the exit call
