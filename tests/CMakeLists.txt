@@ -81,5 +81,9 @@ add_test(NAME rt_run_paper_ur10_j5_wall_clock
 set_tests_properties(rt_run_paper_ur10_j5_wall_clock PROPERTIES
                      PASS_REGULAR_EXPRESSION "run complete: 100000 cycles, final mode [a-z_]+, [0-9]+ fault\\(s\\), [0-9]+ overrun\\(s\\), [0-9]+ dropped"
                      TIMEOUT 180 RUN_SERIAL TRUE FIXTURES_REQUIRED rt_run_output)
-# The real-time path makes no system call (seccomp in a forked child).
+# The real-time path makes no system call (seccomp in a forked child). Label nosan: the
+# sanitizer runtimes make system calls of their own inside the cycle (ASan probes memory with
+# pipe2), so the sanitizer presets leave it out; release (CI) and rtcheck run it.
+set(TDVDC_TEST_PROPERTIES LABELS nosan)
 tdvdc_test(test_no_syscall test_no_syscall.cpp)
+unset(TDVDC_TEST_PROPERTIES)

@@ -23,11 +23,14 @@
 namespace tdvdc {
 namespace {
 
-volatile long* g_trapped = nullptr;  // shared with the parent: the first trapped syscall number
+// Shared with the parent: [0] the first system call trapped while the cycles ran (-1: none),
+// [1] the modes visited (bits), [2] 1 once the cycles are over (the exit path follows, which a
+// sanitizer's interceptors may route through a system call: that is the harness, not the cycle).
+volatile long* g_shared = nullptr;
 
 void onSigsys(int, siginfo_t* info, void*) {
-  if (g_trapped != nullptr && *g_trapped < 0) *g_trapped = info->si_syscall;
-  syscall(SYS_exit_group, 3);  // allowed by the filter
+  if (g_shared != nullptr && g_shared[2] == 0 && g_shared[0] < 0) g_shared[0] = info->si_syscall;
+  syscall(SYS_exit_group, g_shared != nullptr && g_shared[2] != 0 ? 0 : 3);  // allowed by the filter
 }
 
 bool installFilter() {
@@ -51,12 +54,13 @@ TEST(NoSyscall, ControlCycleAndSimulatedDrivesThroughEveryMode) {
   ASSERT_NE(shared, MAP_FAILED);
   shared[0] = -1;  // trapped syscall
   shared[1] = 0;   // modes visited (bits)
+  shared[2] = 0;   // the cycles are over
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     // Child: everything that may allocate or open files happens before the filter.
     auto* loop = new test::FirmwareLoop();  // never freed: the child leaves by exit_group
-    g_trapped = shared;
+    g_shared = shared;
     struct sigaction sa {};
     sa.sa_sigaction = onSigsys;
     sa.sa_flags = SA_SIGINFO;
@@ -68,6 +72,7 @@ TEST(NoSyscall, ControlCycleAndSimulatedDrivesThroughEveryMode) {
       visited |= 1L << static_cast<int>(loop->cycle.mode());
     }
     shared[1] = visited;
+    shared[2] = 1;
     syscall(SYS_exit_group, 0);  // no atexit handlers, no flushing: nothing but the exit call
   }
   int status = 0;
