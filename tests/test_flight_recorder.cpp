@@ -20,6 +20,7 @@
 
 #include "alloc_counter.hpp"
 #include "flight_recorder_writer.hpp"
+#include "test_support.hpp"
 #include "tdvdc/firmware/flight_recorder.hpp"
 
 namespace tdvdc {
@@ -273,23 +274,8 @@ TEST(FlightRecorder, ConcurrentProducerAndConsumer) {
 
 // ---- the writer -----------------------------------------------------------------------------
 
-class TempDir {
- public:
-  TempDir() {
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = std::filesystem::temp_directory_path() /
-            ("tdvdc_flight_recorder_test_" + std::to_string(stamp) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path path_;
+struct TempDir : test::ScopedTempDir {
+  TempDir() : ScopedTempDir("tdvdc_flight_recorder_test_") {}
 };
 
 bool waitFor(const std::function<bool()>& cond, std::chrono::seconds timeout = std::chrono::seconds(20)) {

@@ -19,6 +19,7 @@
 #include "config/run_file.hpp"
 #include "rt_run.hpp"
 #include "telemetry_log.hpp"
+#include "test_support.hpp"
 #include "tdvdc/firmware/mode_machine.hpp"
 #include "tdvdc/hal/sim_clock.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
@@ -40,23 +41,8 @@ struct EigenNoMalloc {
 #endif
 };
 
-class TempDir {
- public:
-  TempDir() {
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = std::filesystem::temp_directory_path() /
-            ("tdvdc_rt_run_test_" + std::to_string(stamp) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  [[nodiscard]] std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
+struct TempDir : test::ScopedTempDir {
+  TempDir() : ScopedTempDir("tdvdc_rt_run_test_") {}
 };
 
 std::string readAll(const std::string& path) {

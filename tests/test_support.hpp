@@ -1,8 +1,12 @@
 // Shared test fixtures: the shipped model files and a few poses.
 #pragma once
 
+#include <chrono>
+#include <filesystem>
 #include <numbers>
 #include <string>
+
+#include <gtest/gtest.h>
 
 #include "config/model_file.hpp"
 #include "tdvdc/firmware/robot_model.hpp"
@@ -30,5 +34,29 @@ inline fw::JointVec loadedPose() {
   q << 0.0, -1.2, 1.6, 0.3, -0.8, 0.0;
   return q;
 }
+
+// A fresh directory under the system's temp dir for one test, removed with everything in it at
+// the end of the scope; the name carries the test's name and a time stamp, so concurrent runs
+// (another build's suite) never share one.
+class ScopedTempDir {
+ public:
+  explicit ScopedTempDir(const std::string& prefix) {
+    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
+    path_ = std::filesystem::temp_directory_path() /
+            (prefix + std::to_string(stamp) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(path_);
+  }
+  ~ScopedTempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScopedTempDir(const ScopedTempDir&) = delete;
+  ScopedTempDir& operator=(const ScopedTempDir&) = delete;
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+  [[nodiscard]] std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
 
 }  // namespace tdvdc::test

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "telemetry_log.hpp"
+#include "test_support.hpp"
 #include "tdvdc/firmware/telemetry.hpp"
 
 namespace tdvdc {
@@ -29,23 +30,8 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class TempDir {
- public:
-  TempDir() {
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = std::filesystem::temp_directory_path() /
-            ("tdvdc_telemetry_test_" + std::to_string(stamp) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
+struct TempDir : test::ScopedTempDir {
+  TempDir() : ScopedTempDir("tdvdc_telemetry_test_") {}
 };
 
 std::string readAll(const std::string& path) {
