@@ -218,8 +218,9 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
         probe_sum_[k][c] += p[c] - probe_ring_[k][slot][c];
         probe_ring_[k][slot][c] = p[c];
       }
-      if (slot == N - 1) {
-        // Once per window: re-add the sums from the ring, so rounding never accumulates.
+      if (slot == k * N / kNumJoints) {
+        // Once per window: re-add the sums from the ring, so rounding never accumulates. Each
+        // joint in its own cycle, so no one cycle carries all six O(N) passes.
         std::array<double, 4> sum{};
         for (std::size_t i = 0; i < N; ++i) {
           for (std::size_t c = 0; c < 4; ++c) sum[c] += probe_ring_[k][i][c];
