@@ -42,6 +42,15 @@ std::map<std::string, app::RunMetrics> runScenario(const std::string& file, std:
   return out;
 }
 
+// The whole-run RMSe beside the paper's Table 2. It is almost all start-up transient, where the
+// drives' torque limits decide (docs/results.md): the main scenario's TD-VDC stays within them
+// and its ratio is only printed; at equal lambda and equal gain (TD-VDC's k_v = SMC-PFLC's tuned
+// K, both saturating at start-up) the bound is asserted.
+void printWholeRunRatio(const char* what, const app::RunMetrics& td, const app::RunMetrics& smc) {
+  std::printf("%s: whole-run RMSe TD-VDC / SMC-PFLC = %.3f / %.3f / %.3f (x / y / z)\n", what,
+              td.rmse_m[0] / smc.rmse_m[0], td.rmse_m[1] / smc.rmse_m[1], td.rmse_m[2] / smc.rmse_m[2]);
+}
+
 TEST(Scenario, PaperCaseStudy) {
   auto r = runScenario("paper_ur10_j5.yaml", {"td_vdc", "smc_pflc"});
   const auto& td = r["td_vdc"];
@@ -54,6 +63,21 @@ TEST(Scenario, PaperCaseStudy) {
   EXPECT_LE(td.post_fault_cart_rmse_m, 0.5 * smc.post_fault_cart_rmse_m);
   EXPECT_LE(td.max_passive_required_torque_Nm, 1e-9);  // Theorem 1, every underactuated cycle
   EXPECT_TRUE(smc.finite);
+  printWholeRunRatio("paper_ur10_j5 (TD-VDC within the torque limits)", td, smc);
+}
+
+TEST(Scenario, WholeRunRmseAtEqualLambdaAndGain) {
+  auto r = runScenario("paper_ur10_j5_equal_gain.yaml", {"td_vdc", "smc_pflc"});
+  const auto& td = r["td_vdc"];
+  const auto& smc = r["smc_pflc"];
+  printWholeRunRatio("equal lambda and gain", td, smc);
+  ASSERT_TRUE(td.finite);
+  ASSERT_TRUE(smc.finite);
+  for (int axis = 0; axis < 3; ++axis) EXPECT_LE(td.rmse_m[axis], 1.1 * smc.rmse_m[axis]) << "axis " << axis;
+  // The gain does not buy the start-up at the cost of what follows.
+  EXPECT_LE(td.max_active_err_after_tc_rad, 1e-3);
+  EXPECT_LE(td.post_fault_cart_rmse_m, 0.5 * smc.post_fault_cart_rmse_m);
+  EXPECT_LE(td.max_passive_required_torque_Nm, 1e-9);
 }
 
 TEST(Scenario, PaperCaseStudyExactModelRunsAllControllers) {
@@ -179,7 +203,7 @@ std::string refusal(const std::string& text) {
 TEST(ScenarioFile, ShippedScenariosLoad) {
   for (const char* f : {"paper_ur10_j5", "paper_ur10_j5_ideal", "paper_ur10_j5_realistic", "paper_ur10_j5_1khz",
                         "paper_ur10_j5_free", "paper_ur10_j5_detect", "paper_ur10_j5_realistic_detect",
-                        "paper_ur10_j5_healthy"}) {
+                        "paper_ur10_j5_healthy", "paper_ur10_j5_equal_gain"}) {
     EXPECT_NO_THROW(config::loadScenario(test::kDataDir + "/scenarios/" + f + ".yaml")) << f;
   }
 }

@@ -64,6 +64,19 @@ void printTable(const config::Scenario& s, const std::vector<RunResult>& results
     }
     std::printf("\n");
   }
+  // Beside the paper's Table 2, which compares these two on the whole-run RMSe.
+  const RunResult* td = nullptr;
+  const RunResult* smc = nullptr;
+  for (const RunResult& r : results) {
+    if (r.controller == "td_vdc") td = &r;
+    if (r.controller == "smc_pflc") smc = &r;
+  }
+  if (td != nullptr && smc != nullptr) {
+    const auto& a = td->metrics.rmse_m;
+    const auto& b = smc->metrics.rmse_m;
+    std::printf("whole-run RMSe td_vdc / smc_pflc: %.3f / %.3f / %.3f (x / y / z; the paper: 0.94 / 0.91 / 0.83)\n",
+                a[0] / b[0], a[1] / b[1], a[2] / b[2]);
+  }
 }
 
 void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& path) {
