@@ -144,6 +144,32 @@ TEST(FaultHandling, FlightRecorderIsWrittenOnTheFault) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(FaultHandling, FaultNearTheEndOfARunIsStillRecorded) {
+  // The run ends 0.2 s after the fault, before the 0.5 s of aftermath: the file has what there is.
+  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
+  s.duration_s = 2.2;
+  const std::string dir = ::testing::TempDir() + "/tdvdc_flight_end_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  const app::RunResult r = app::runController(s, "td_vdc", 1000, dir);
+  ASSERT_EQ(r.metrics.flight_files.size(), 1u);
+  std::ifstream f(r.metrics.flight_files[0]);
+  std::string line;
+  std::getline(f, line);
+  long rows = 0;
+  double t_last = -1.0;
+  bool fault_row = false;
+  while (std::getline(f, line)) {
+    t_last = std::stod(line.substr(line.find(',') + 1));
+    fault_row = fault_row || line.find(",513,5") != std::string::npos;
+    ++rows;
+  }
+  std::printf("flight recorder, fault 0.2 s before the end: %ld rows, last at %.4f s\n", rows, t_last);
+  EXPECT_NEAR(t_last, 2.2, 2e-3);
+  EXPECT_NEAR(static_cast<double>(rows), 22000.0, 5.0);  // the whole run fits in the 2.5 s ring
+  EXPECT_TRUE(fault_row);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace tdvdc
 

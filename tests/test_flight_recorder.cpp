@@ -143,6 +143,25 @@ TEST(FlightRecorder, FreezeKeepsPostTriggerRecordsThenStops) {
   EXPECT_EQ(cycles(again), cycles(out));
 }
 
+TEST(FlightRecorder, CompletePendingFreezeStopsWithWhatWasRecorded) {
+  FlightRecorder rec(50);
+  EXPECT_FALSE(rec.completePendingFreeze());  // nothing pending: changes nothing
+  EXPECT_FALSE(rec.frozen());
+  for (std::uint64_t i = 0; i < 30; ++i) rec.record(makeRecord(i));
+  rec.freeze(10);
+  for (std::uint64_t i = 30; i < 33; ++i) rec.record(makeRecord(i));  // 3 of the 10 post-trigger records
+  EXPECT_FALSE(rec.frozen());
+  EXPECT_TRUE(rec.completePendingFreeze());
+  EXPECT_TRUE(rec.frozen());
+  EXPECT_FALSE(rec.completePendingFreeze());  // already frozen
+  rec.record(makeRecord(33));                 // ignored while frozen
+  std::vector<CycleRecord> out;
+  ASSERT_EQ(rec.snapshot(out), 33u);
+  EXPECT_EQ(cycles(out), range(0, 32));
+  rec.rearm();
+  EXPECT_FALSE(rec.frozen());
+}
+
 TEST(FlightRecorder, PostTriggerCountIsClampedToKeepPreFaultHistory) {
   FlightRecorder rec(20);
   for (std::uint64_t i = 0; i < 30; ++i) rec.record(makeRecord(i));

@@ -155,6 +155,9 @@ RtRunSummary RtRun::finish() {
   if (finished_) throw std::logic_error("RtRun::finish(): called twice");
   finished_ = true;
   if (logger_) logger_->stop();
+  // The loop has stopped on this thread: a fault near the end is still written, with the
+  // aftermath it had.
+  parts_->recorder->completePendingFreeze();
   if (flight_writer_) flight_writer_->stop();
 
   RtRunSummary r;

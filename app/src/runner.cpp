@@ -230,8 +230,9 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
     m.max_active_err_after_tc_rad = std::max(m.max_active_err_after_tc_rad, active_err[static_cast<std::size_t>(i)]);
   }
   if (writer) {
-    // stop() still writes a recorder frozen at that moment. A fault in the last
-    // flight_post_trigger_records cycles of the run leaves its freeze pending: no file.
+    // A fault in the last flight_post_trigger_records cycles leaves its freeze pending: complete
+    // it with the aftermath recorded so far; stop() still writes a recorder frozen by then.
+    recorder->completePendingFreeze();
     writer->stop();
     if (!writer->lastError().empty()) throw std::runtime_error("flight recorder: " + writer->lastError());
     for (const auto& f : writer->files()) m.flight_files.push_back(f.string());

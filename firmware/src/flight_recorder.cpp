@@ -46,6 +46,13 @@ void FlightRecorder::freeze(std::size_t post_trigger_records) noexcept {
   }
 }
 
+bool FlightRecorder::completePendingFreeze() noexcept {
+  // Producer only, like freeze(): while the state is freezing(n) the consumer never writes it.
+  if (state_.load(std::memory_order_acquire) < kFreezingBase) return false;
+  state_.store(kFrozen, std::memory_order_release);  // publishes the records, as in freeze(0)
+  return true;
+}
+
 bool FlightRecorder::frozen() const noexcept {
   // ACQUIRE: a caller that sees true may read the ring (snapshot() acquires again itself).
   return state_.load(std::memory_order_acquire) == kFrozen;

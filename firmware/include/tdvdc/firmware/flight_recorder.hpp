@@ -13,6 +13,7 @@
 // two threads through one atomic state word, state_:
 //
 //   kRecording ──freeze(N>0)──▶ freezing(N) ──N more record()s──▶ kFrozen ──rearm()──▶ kRecording
+//        │                          └──completePendingFreeze()──────▲
 //        └──────────────freeze(0)────────────────────────────────────▲
 //
 //   * Only the producer changes state_ while it is not kFrozen (recording -> freezing -> frozen);
@@ -73,6 +74,10 @@ class FlightRecorder {
   // while a freeze is pending or the ring is frozen, further calls change nothing (the first
   // trigger wins).
   void freeze(std::size_t post_trigger_records = 0) noexcept;
+  // Producer, once it records no more (the end of a run). A freeze still waiting for its
+  // post-trigger records completes now with what has been recorded, so a fault near the end
+  // still leaves its history. Returns true if it completed one; otherwise changes nothing.
+  bool completePendingFreeze() noexcept;
   // Any thread. True once the ring has stopped (the consumer may then snapshot() it).
   [[nodiscard]] bool frozen() const noexcept;
 
