@@ -1,6 +1,9 @@
 #include "config/scenario_file.hpp"
 
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -18,6 +21,38 @@ fw::JointVec readJointVec(const YamlField& f, const NumberRange& range) {
   fw::JointVec out;
   for (int j = 0; j < fw::kNumJoints; ++j) out[j] = v[static_cast<std::size_t>(j)];
   return out;
+}
+
+std::string shortNumber(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+// A model file named at `f` (models.plant, models.nominal), `path` resolved: one that cannot be
+// opened is reported at the scenario's key; what is wrong inside it, at the model file's own line.
+fw::RobotModel loadModelAt(const YamlField& f, const std::string& path) {
+  const char* allowed = "a readable model file (docs/model_format.md), relative to the scenario file's directory or absolute";
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) fail(f, "cannot open '" + path + "' (a directory)", allowed);
+  errno = 0;
+  if (!std::ifstream(path)) {
+    const int err = errno;
+    fail(f, "cannot open '" + path + "' (" + (err != 0 ? std::strerror(err) : "unreadable") + ")", allowed);
+  }
+  return loadRobotModel(path);
+}
+
+// trajectory.flange_orientation_W: the firmware's test (CartesianTask), reported with the matrix.
+void checkRotation(const YamlField& f, const fw::Mat3& R) {
+  const double err = (R.transpose() * R - fw::Mat3::Identity()).norm();
+  const double det = R.determinant();
+  if (err <= fw::kRotationTolerance && det > 0.0) return;
+  fail(f,
+       "got " + writtenValue(f.node) + " (not a rotation matrix: |R^T R - I| = " + shortNumber(err) +
+           ", det = " + shortNumber(det) + ")",
+       "a rotation matrix (rows of R_W_flange): orthonormal with det +1, to |R^T R - I| <= " +
+           formatNumber(fw::kRotationTolerance) + " (Frobenius norm; write about 10 significant digits)");
 }
 
 // Runs a set-up check that throws std::invalid_argument and reports it at `f`.
@@ -270,8 +305,8 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   };
   s.plant_model_path = modelPath(requireKey(models, "plant"));
   s.nominal_model_path = modelPath(requireKey(models, "nominal"));
-  s.plant_model = loadRobotModel(s.plant_model_path);
-  s.nominal_model = loadRobotModel(s.nominal_model_path);
+  s.plant_model = loadModelAt(requireKey(models, "plant"), s.plant_model_path);
+  s.nominal_model = loadModelAt(requireKey(models, "nominal"), s.nominal_model_path);
 
   s.sim.period_s = s.period_s;
   const YamlField plant = requireKey(root, "plant");
@@ -299,10 +334,16 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   const YamlField traj = requireKey(root, "trajectory");
   requireKeys(traj, {"flange_orientation_W", "ik_branch_guess_rad", "waypoints", "repeat"});
   if (auto f = optionalKey(traj, "repeat")) s.path_repeats = readInt(*f, 1, 100000);
-  s.flange_orientation_W = readMatrix3(requireKey(traj, "flange_orientation_W"), NumberRange::closed(-1, 1));
+  const YamlField orientation = requireKey(traj, "flange_orientation_W");
+  s.flange_orientation_W = readMatrix3(orientation, NumberRange::closed(-1, 1));
+  checkRotation(orientation, s.flange_orientation_W);
   s.ik_branch_guess_rad = readJointVec(requireKey(traj, "ik_branch_guess_rad"), NumberRange::closed(-7, 7));
   const YamlField wps = requireKey(traj, "waypoints");
   const std::size_t n = requireSequence(wps);
+  if (n < 2 || n > static_cast<std::size_t>(fw::CubicPath::kMaxWaypoints)) {
+    fail(wps, "got " + writtenValue(wps.node) + " (" + std::to_string(n) + (n == 1 ? " waypoint)" : " waypoints)"),
+         "a list of 2 to " + std::to_string(fw::CubicPath::kMaxWaypoints) + " waypoints (a start and a goal at least)");
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const YamlField w = element(wps, i);
     requireKeys(w, {"p_m", "v_m_s", "t_s"});
@@ -314,6 +355,11 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
       fail(requireKey(w, "t_s"), "got " + writtenValue(requireKey(w, "t_s").node) + ", not after the previous waypoint's " +
                                      formatNumber(s.waypoints.back().t_s) + " s",
            "strictly increasing times");
+    }
+    if ((i == 0 || i + 1 == n) && wp.v_W_m_s.norm() != 0.0) {
+      const YamlField v = requireKey(w, "v_m_s");
+      fail(v, "got " + writtenValue(v.node) + (i == 0 ? " at the first waypoint" : " at the last waypoint"),
+           i == 0 ? "[0, 0, 0] (the arm starts at rest)" : "[0, 0, 0] (the path holds its last point)");
     }
     s.waypoints.push_back(wp);
   }
@@ -328,9 +374,18 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   s.task.passive_velocity_filter_hz = readDouble(requireKey(task, "passive_velocity_filter_hz"), NumberRange::nonNegative());
   s.task.acceleration_filter_hz = readDouble(requireKey(task, "acceleration_filter_hz"), NumberRange::nonNegative());
   // The path, its reachability along one IK branch and the task gains, checked now, not mid-run.
+  // A point out of reach is reported at the p_m of the waypoint the path was heading to.
   check(traj, [&] {
     const fw::CubicPath path = scenarioPath(s);
-    fw::CartesianTask(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+    try {
+      fw::CartesianTask(s.nominal_model, path, s.flange_orientation_W, s.ik_branch_guess_rad, s.task);
+    } catch (const fw::PathOutOfReach& e) {
+      const auto k = static_cast<std::size_t>(e.waypoint());
+      if (k >= n) throw;
+      const YamlField p = requireKey(element(wps, k), "p_m");
+      fail(p, "got " + writtenValue(p.node) + " (" + e.problem() + ")",
+           "points the IK of models.nominal solves with trajectory.flange_orientation_W held: " + e.allowed());
+    }
   });
 
   s.lambda_per_s = readDouble(requireKey(root, "lambda_per_s"), NumberRange::positive());

@@ -3,9 +3,10 @@
 #include "tdvdc/firmware/param_check.hpp"
 #include "tdvdc/firmware/filters.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
-#include <sstream>
 #include <stdexcept>
 
 #include <Eigen/LU>
@@ -23,7 +24,51 @@ Eigen::Isometry3d pose(const Vec3& p, const Mat3& R) {
   return T;
 }
 
+// Set-up messages only.
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+std::string vec(const Vec3& v) { return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]"; }
+
+std::string matrix(const Mat3& R) {
+  std::string out = "[";
+  for (int r = 0; r < 3; ++r) out += (r == 0 ? "" : ", ") + vec(R.row(r).transpose());
+  return out + "]";
+}
+
+// The IK's two reach tests (kinematics.cpp), in numbers: the wrist centre p5 = p - d6 z_flange
+// must lie at least |d4| from the base axis, and the elbow (|a2|, |a3|) must span the distance
+// from the shoulder to the wrist in the arm plane, which |d5| makes longer or shorter depending
+// on the orientation. The distance here is the one in the arm plane (offset |d4| from the axis).
+std::string wristCentre(const RobotModel& m, const Vec3& p_W_m, const Mat3& R) {
+  const Vec3 p5 = p_W_m - m.dh[5].d_m * R.col(2);
+  const double rho = std::hypot(p5.x(), p5.y());
+  const double h = p5.z() - m.dh[0].d_m;
+  const double d4 = m.dh[3].d_m;
+  const double dist = std::sqrt(std::max(0.0, rho * rho - d4 * d4 + h * h));
+  return "its wrist centre (p - d6 z_flange) is " + num(dist) + " m from the shoulder and " + num(rho) +
+         " m from the base axis";
+}
+
+std::string reachAllowed(const RobotModel& m) {
+  const double a2 = std::abs(m.dh[1].a_m), a3 = std::abs(m.dh[2].a_m);
+  return "the wrist centre at least |d4| = " +
+         num(std::abs(m.dh[3].d_m)) + " m from the base axis and " + num(std::abs(a2 - a3)) + " to " + num(a2 + a3) +
+         " m (||a2| - |a3|| to |a2| + |a3|) from the shoulder, give or take |d5| = " + num(std::abs(m.dh[4].d_m)) +
+         " m by the orientation";
+}
+
 }  // namespace
+
+PathOutOfReach::PathOutOfReach(int waypoint, const std::string& problem, const std::string& allowed)
+    : std::invalid_argument("task: waypoint " + std::to_string(waypoint) + ": " + problem +
+                            "; allowed: points the IK solves with the flange orientation held: " + allowed),
+      waypoint_(waypoint),
+      problem_(problem),
+      allowed_(allowed) {}
 
 void validate(const CartesianTaskParams& p) {
   require(p.period_s > 0.0 && p.period_s <= 0.1, "period_s", p.period_s, "a period in (0, 0.1] s");
@@ -43,8 +88,12 @@ CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, c
                              const JointVec& q_branch_guess_rad, const CartesianTaskParams& params)
     : chain_(makeChain(nominal)), ik_(nominal), path_(path), R_d_(R_W_flange_desired), params_(params) {
   validate(params_);
-  if (!R_d_.allFinite() || (R_d_.transpose() * R_d_ - Mat3::Identity()).norm() > 1e-9 || R_d_.determinant() < 0.0) {
-    throw std::invalid_argument("task: the desired flange orientation is not a rotation matrix");
+  const double orthonormality_error = (R_d_.transpose() * R_d_ - Mat3::Identity()).norm();
+  if (!R_d_.allFinite() || !(orthonormality_error <= kRotationTolerance) || R_d_.determinant() < 0.0) {
+    throw std::invalid_argument("task: the desired flange orientation " + matrix(R_d_) +
+                                " is not a rotation matrix (|R^T R - I| = " + num(orthonormality_error) +
+                                ", det = " + num(R_d_.determinant()) + "); allowed: orthonormal with det +1, to |R^T R - I| <= " +
+                                num(kRotationTolerance) + " (Frobenius)");
   }
   alpha_qd_p_ = lowPassGain(params_.passive_velocity_filter_hz, params_.period_s);
   alpha_qdd_ = lowPassGain(params_.acceleration_filter_hz, params_.period_s);
@@ -52,9 +101,9 @@ CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, c
   // The whole path must be reachable on one continuous IK branch.
   JointVec q = q_branch_guess_rad;
   if (!ik_.solveNearest(pose(path_.waypoint(0).p_W_m, R_d_), q, q)) {
-    std::ostringstream os;
-    os << "task: waypoint 0 at (" << path_.waypoint(0).p_W_m.transpose() << ") m is out of reach";
-    throw std::invalid_argument(os.str());
+    throw PathOutOfReach(0, "out of reach at p = " + vec(path_.waypoint(0).p_W_m) + " m: " +
+                                wristCentre(nominal, path_.waypoint(0).p_W_m, R_d_),
+                         reachAllowed(nominal));
   }
   q_start_ = q;
   const double dt = 1e-3;
@@ -62,12 +111,18 @@ CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, c
     const PathSample s = path_.sample(t);
     JointVec q_next;
     if (!ik_.solveNearest(pose(s.p_W_m, R_d_), q, q_next)) {
+      // The waypoint the path is heading to (0-based, as in the path's list), t folded into the
+      // first cycle of a repeated path.
+      const double cycle_s = path_.waypoint(path_.size() - 1).t_s - path_.startTime();
+      const double t_first = t - cycle_s * std::clamp(std::floor((t - path_.startTime()) / cycle_s), 0.0,
+                                                      static_cast<double>(path_.repeats() - 1));
       int k = 1;
-      while (k < path_.size() - 1 && t > path_.waypoint(k).t_s) ++k;
-      std::ostringstream os;
-      os << "task: the path leaves the workspace at t = " << t << " s, p = (" << s.p_W_m.transpose()
-         << ") m, on the way to waypoint " << k;
-      throw std::invalid_argument(os.str());
+      while (k < path_.size() - 1 && t_first > path_.waypoint(k).t_s) ++k;
+      char at[48];
+      std::snprintf(at, sizeof at, "%.6g", t);
+      throw PathOutOfReach(k, std::string("the path leaves the workspace on the way to it, at t = ") + at + " s, p = " +
+                                  vec(s.p_W_m) + " m: " + wristCentre(nominal, s.p_W_m, R_d_),
+                           reachAllowed(nominal));
     }
     q = q_next;
   }

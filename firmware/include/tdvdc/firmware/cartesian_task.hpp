@@ -15,6 +15,9 @@
 // (control.md §16). qdd_A is the backward difference of qd_A, optionally low-pass filtered.
 #pragma once
 
+#include <stdexcept>
+#include <string>
+
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/controller.hpp"
 #include "tdvdc/firmware/kinematics.hpp"
@@ -34,11 +37,31 @@ struct CartesianTaskParams {
 
 void validate(const CartesianTaskParams& params);
 
+// The desired flange orientation must be a rotation: |R^T R - I| (Frobenius) <= this, det R > 0.
+inline constexpr double kRotationTolerance = 1e-9;
+
+// Set-up: the path leaves the workspace. Carries the waypoint the path was heading to (0: the
+// start itself), the problem (where, and how far the wrist centre is) and the reach of the IK in
+// numbers, so that a loader can report them at that waypoint. what() is "task: waypoint <k>:
+// <problem>; allowed: points the IK solves with the flange orientation held: <allowed>".
+class PathOutOfReach : public std::invalid_argument {
+ public:
+  PathOutOfReach(int waypoint, const std::string& problem, const std::string& allowed);
+  [[nodiscard]] int waypoint() const noexcept { return waypoint_; }
+  [[nodiscard]] const std::string& problem() const noexcept { return problem_; }
+  [[nodiscard]] const std::string& allowed() const noexcept { return allowed_; }
+
+ private:
+  int waypoint_;
+  std::string problem_;
+  std::string allowed_;
+};
+
 class CartesianTask {
  public:
-  // Set-up: throws std::invalid_argument if the model is not UR-like, the parameters are bad,
-  // or the path leaves the workspace (checked by solving the IK along it every 1 ms), naming the
-  // time and the nearest waypoint.
+  // Set-up: throws std::invalid_argument if the model is not UR-like, the parameters are bad or
+  // the orientation is not a rotation, and PathOutOfReach (an std::invalid_argument) if the path
+  // leaves the workspace (checked by solving the IK along it every 1 ms).
   CartesianTask(const RobotModel& nominal, const CubicPath& path, const Mat3& R_W_flange_desired,
                 const JointVec& q_branch_guess_rad, const CartesianTaskParams& params);
 
