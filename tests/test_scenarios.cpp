@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -12,6 +13,7 @@
 
 #include "config/config_error.hpp"
 #include "config/scenario_file.hpp"
+#include "report.hpp"
 #include "runner.hpp"
 #include "test_support.hpp"
 
@@ -141,6 +143,18 @@ TEST(Scenario, DivergingControllerIsReportedWithItsTime) {
   EXPECT_GT(r.metrics.diverged_at_s, 0.0);
   EXPECT_LT(r.metrics.diverged_at_s, 3.0);
   EXPECT_LT(r.series.t_s.back(), 3.0) << "the run stops where it diverged";
+  // Before the fault at 2 s: nothing after the fault to score, and it never settled.
+  ASSERT_LT(r.metrics.diverged_at_s, 2.0);
+  EXPECT_TRUE(std::isnan(r.metrics.post_fault_cart_rmse_m));
+  EXPECT_TRUE(std::isnan(r.metrics.post_fault_cart_max_m));
+  EXPECT_FALSE(r.metrics.converged);
+  EXPECT_NEAR(r.metrics.t_c_s, r.metrics.diverged_at_s, 2e-4);
+  test::ScopedTempDir dir("tdvdc_diverged_");
+  app::writeResultsJson(s, {r}, (dir.path() / "results.json").string());
+  std::ifstream json(dir.path() / "results.json");
+  const std::string text((std::istreambuf_iterator<char>(json)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(text, HasSubstr("\"post_fault_cart_rmse_m\": null"));
+  EXPECT_THAT(text, HasSubstr("\"finite\": false"));
   const app::RunResult ok = app::runController(s, "td_vdc", 10);  // the others still run
   EXPECT_TRUE(ok.metrics.finite);
 }
@@ -243,10 +257,62 @@ TEST(ScenarioFile, WaypointTimesMustIncrease) {
 }
 
 TEST(ScenarioFile, WaypointOutOfReachIsRefused) {
+  // The YAML list's index (0-based): the fourth entry, the place point.
   const std::string msg = refusal(replaced(scenarioText(), "[-0.500, -0.600, 0.292]", "[-2.500, -0.600, 0.292]"));
-  EXPECT_THAT(msg, HasSubstr("trajectory"));
-  EXPECT_THAT(msg, HasSubstr("leaves the workspace"));
-  EXPECT_THAT(msg, HasSubstr("waypoint 3"));
+  EXPECT_THAT(msg, HasSubstr("edited_paper_ur10_j5.yaml:"));
+  EXPECT_THAT(msg, HasSubstr("trajectory.waypoints[3].p_m: got '[-2.500, -0.600, 0.292]' (the path leaves the workspace"));
+  EXPECT_THAT(msg, HasSubstr("m from the shoulder"));
+  EXPECT_THAT(msg, HasSubstr("allowed: points the IK of models.nominal solves with trajectory.flange_orientation_W held"));
+  EXPECT_THAT(msg, HasSubstr("|d4| = 0.1639 m"));
+  EXPECT_THAT(msg, HasSubstr("1.184 m (||a2| - |a3|| to |a2| + |a3|)"));
+}
+
+TEST(ScenarioFile, StartOutOfReachIsRefusedAtItsKey) {
+  const std::string msg = refusal(replaced(scenarioText(), "{p_m: [-0.898, -0.164, 0.492], v_m_s: [0, 0, 0], t_s: 0.0}",
+                                           "{p_m: [-2.898, -0.164, 0.492], v_m_s: [0, 0, 0], t_s: 0.0}"));
+  EXPECT_THAT(msg, HasSubstr("trajectory.waypoints[0].p_m: got '[-2.898, -0.164, 0.492]' (out of reach"));
+  EXPECT_THAT(msg, HasSubstr("allowed: points the IK"));
+}
+
+TEST(ScenarioFile, OrientationThatIsNotARotationShowsTheMatrix) {
+  const std::string msg = refusal(replaced(scenarioText(), "[[0, 1, 0], [1, 0, 0], [0, 0, -1]]", "[[0, 1, 0], [1, 0, 0], [0, 0, 0.5]]"));
+  EXPECT_THAT(msg, HasSubstr("edited_paper_ur10_j5.yaml:"));
+  EXPECT_THAT(msg, HasSubstr("trajectory.flange_orientation_W: got '[[0, 1, 0], [1, 0, 0], [0, 0, 0.5]]' (not a rotation matrix"));
+  EXPECT_THAT(msg, HasSubstr("det = -0.5"));
+  EXPECT_THAT(msg, HasSubstr("allowed: a rotation matrix"));
+  EXPECT_THAT(msg, HasSubstr("orthonormal with det +1, to |R^T R - I| <= 1e-09"));
+  // A reflection is orthonormal, but not a rotation.
+  EXPECT_THAT(refusal(replaced(scenarioText(), "[[0, 1, 0], [1, 0, 0], [0, 0, -1]]", "[[0, 1, 0], [1, 0, 0], [0, 0, 1]]")),
+              HasSubstr("(not a rotation matrix: |R^T R - I| = 0, det = -1)"));
+}
+
+TEST(ScenarioFile, MissingModelFileIsRefusedAtItsKey) {
+  const std::string resolved = (std::filesystem::path(test::kDataDir) / "models" / "no_such_model.yaml").lexically_normal().string();
+  for (const char* key : {"plant", "nominal"}) {
+    const std::string from = std::string("  ") + key + ": ../models/";
+    const std::string msg = refusal(replaced(scenarioText(), from, from + "no_such_model.yaml #"));
+    EXPECT_THAT(msg, HasSubstr("edited_paper_ur10_j5.yaml:"));
+    EXPECT_THAT(msg, HasSubstr(std::string("models.") + key + ": cannot open '" + resolved + "' (No such file or directory)"));
+    EXPECT_THAT(msg, HasSubstr("allowed: a readable model file"));
+  }
+}
+
+TEST(ScenarioFile, TooFewWaypointsAreRefusedOnce) {
+  std::string text = scenarioText();
+  const auto from = text.find("  waypoints:\n");
+  const auto to = text.find("\ntask:");
+  ASSERT_NE(from, std::string::npos);
+  ASSERT_NE(to, std::string::npos);
+  text.replace(from, to - from, "  waypoints: []");
+  const std::string msg = refusal(text);
+  EXPECT_THAT(msg, HasSubstr("edited_paper_ur10_j5.yaml:"));
+  EXPECT_THAT(msg, HasSubstr("trajectory.waypoints: got '[]' (0 waypoints); allowed: a list of 2 to 32 waypoints"));
+  EXPECT_THAT(msg, testing::Not(HasSubstr("trajectory: trajectory")));
+}
+
+TEST(ScenarioFile, EndWaypointsMustBeAtRest) {
+  const std::string msg = refusal(replaced(scenarioText(), "v_m_s: [0, 0, 0], t_s: 6.0}", "v_m_s: [0.1, 0, 0], t_s: 6.0}"));
+  EXPECT_THAT(msg, HasSubstr("trajectory.waypoints[4].v_m_s: got '[0.1, 0, 0]' at the last waypoint; allowed: [0, 0, 0]"));
 }
 
 TEST(ScenarioFile, FaultOnAJointThatDoesNotExistIsRefused) {

@@ -228,15 +228,20 @@ TEST(TdVdc, TracksFullyActuatedThenWithJoint5Passive) {
   EXPECT_LE(r.rms_after, 2e-4);
   EXPECT_LE(r.max_theorem1_residual_Nm, 1e-9);
   EXPECT_EQ(r.max_passive_command_Nm, 0.0);
+  // Bumpless (issue: the estimator history is re-seeded at the switch): the active joints'
+  // commands move by less than 0.1 N m in the switch cycle (measured 0.007 N m).
+  EXPECT_LE(r.max_jump_at_switch_Nm, 0.1);
 }
 
 TEST(TdVdc, AnyPassiveSetTwoJoints) {
   const TrackResult r = track(exactParams(), 1.0, 2.5, (1u << 4) | (1u << 5));
-  std::printf("joints 5+6 passive: RMS active-joint error after %.2e rad, Theorem-1 residual %.2e N m\n", r.rms_after,
-              r.max_theorem1_residual_Nm);
+  std::printf("joints 5+6 passive: RMS active-joint error after %.2e rad, Theorem-1 residual %.2e N m, "
+              "torque jump at the switch %.3f N m\n",
+              r.rms_after, r.max_theorem1_residual_Nm, r.max_jump_at_switch_Nm);
   ASSERT_TRUE(r.finite);
   EXPECT_LE(r.max_theorem1_residual_Nm, 1e-9);
   EXPECT_LE(r.rms_after, 1e-3);
+  EXPECT_LE(r.max_jump_at_switch_Nm, 0.1);  // bumpless for a two-joint passive set too
 }
 
 TEST(TdVdc, BadParametersAreRefusedWithKeyAndRange) {
