@@ -115,58 +115,62 @@ TEST(FaultHandlingFile, InconsistentThresholdsAreRefusedWithKeyAndRange) {
 namespace tdvdc {
 namespace {
 
-TEST(FaultHandling, FlightRecorderIsWrittenOnTheFault) {
-  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
-  const std::string dir = ::testing::TempDir() + "/tdvdc_flight_" + std::to_string(::getpid());
-  std::filesystem::remove_all(dir);
-  const app::RunResult r = app::runController(s, "td_vdc", 1000, dir);
-  ASSERT_EQ(r.metrics.flight_files.size(), 1u);
-  std::ifstream f(r.metrics.flight_files[0]);
-  std::string line;
-  std::getline(f, line);
-  EXPECT_THAT(line, HasSubstr("fault_code"));
+// A flight-recorder file, summarised: its header, row count, first and last time, and whether a
+// row carries joint 5's drive_reported_fault (0x201 = 513).
+struct FlightFile {
+  std::string header;
   long rows = 0;
   double t_first = -1.0, t_last = -1.0;
   bool fault_row = false;
+};
+
+FlightFile readFlightFile(const std::string& path) {
+  FlightFile out;
+  std::ifstream f(path);
+  std::getline(f, out.header);
+  std::string line;
   while (std::getline(f, line)) {
-    const auto c1 = line.find(',');
-    const double t = std::stod(line.substr(c1 + 1));
-    if (t_first < 0.0) t_first = t;
-    t_last = t;
-    fault_row = fault_row || line.find(",513,5") != std::string::npos;  // 0x201 drive_reported_fault, joint 5
-    ++rows;
+    const double t = std::stod(line.substr(line.find(',') + 1));
+    if (out.t_first < 0.0) out.t_first = t;
+    out.t_last = t;
+    out.fault_row = out.fault_row || line.find(",513,5") != std::string::npos;
+    ++out.rows;
   }
-  std::printf("flight recorder: %ld rows, %.4f .. %.4f s\n", rows, t_first, t_last);
-  EXPECT_EQ(rows, 25000);                 // 2.5 s at 10 kHz: 2 s before the fault, 0.5 s after
-  EXPECT_NEAR(t_last - 2.0, 0.5, 2e-3);   // the fault at 2 s, then the aftermath
-  EXPECT_LE(t_first, 2.0 - 1.99);         // >= 2 s of history before it
-  EXPECT_TRUE(fault_row);
+  return out;
+}
+
+// Runs paper_ur10_j5_detect's TD-VDC for duration_s with a flight-recorder directory.
+app::RunResult runWithFlightRecorder(double duration_s, const std::string& dir) {
+  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
+  s.duration_s = duration_s;
+  std::filesystem::remove_all(dir);
+  return app::runController(s, "td_vdc", 1000, dir);
+}
+
+TEST(FaultHandling, FlightRecorderIsWrittenOnTheFault) {
+  const std::string dir = ::testing::TempDir() + "/tdvdc_flight_" + std::to_string(::getpid());
+  const app::RunResult r = runWithFlightRecorder(8.0, dir);
+  ASSERT_EQ(r.metrics.flight_files.size(), 1u);
+  const FlightFile f = readFlightFile(r.metrics.flight_files[0]);
+  std::printf("flight recorder: %ld rows, %.4f .. %.4f s\n", f.rows, f.t_first, f.t_last);
+  EXPECT_THAT(f.header, HasSubstr("fault_code"));
+  EXPECT_EQ(f.rows, 25000);                 // 2.5 s at 10 kHz: 2 s before the fault, 0.5 s after
+  EXPECT_NEAR(f.t_last - 2.0, 0.5, 2e-3);   // the fault at 2 s, then the aftermath
+  EXPECT_LE(f.t_first, 2.0 - 1.99);         // >= 2 s of history before it
+  EXPECT_TRUE(f.fault_row);
   std::filesystem::remove_all(dir);
 }
 
 TEST(FaultHandling, FaultNearTheEndOfARunIsStillRecorded) {
   // The run ends 0.2 s after the fault, before the 0.5 s of aftermath: the file has what there is.
-  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
-  s.duration_s = 2.2;
   const std::string dir = ::testing::TempDir() + "/tdvdc_flight_end_" + std::to_string(::getpid());
-  std::filesystem::remove_all(dir);
-  const app::RunResult r = app::runController(s, "td_vdc", 1000, dir);
+  const app::RunResult r = runWithFlightRecorder(2.2, dir);
   ASSERT_EQ(r.metrics.flight_files.size(), 1u);
-  std::ifstream f(r.metrics.flight_files[0]);
-  std::string line;
-  std::getline(f, line);
-  long rows = 0;
-  double t_last = -1.0;
-  bool fault_row = false;
-  while (std::getline(f, line)) {
-    t_last = std::stod(line.substr(line.find(',') + 1));
-    fault_row = fault_row || line.find(",513,5") != std::string::npos;
-    ++rows;
-  }
-  std::printf("flight recorder, fault 0.2 s before the end: %ld rows, last at %.4f s\n", rows, t_last);
-  EXPECT_NEAR(t_last, 2.2, 2e-3);
-  EXPECT_NEAR(static_cast<double>(rows), 22000.0, 5.0);  // the whole run fits in the 2.5 s ring
-  EXPECT_TRUE(fault_row);
+  const FlightFile f = readFlightFile(r.metrics.flight_files[0]);
+  std::printf("flight recorder, fault 0.2 s before the end: %ld rows, last at %.4f s\n", f.rows, f.t_last);
+  EXPECT_NEAR(f.t_last, 2.2, 2e-3);
+  EXPECT_NEAR(static_cast<double>(f.rows), 22000.0, 5.0);  // the whole run fits in the 2.5 s ring
+  EXPECT_TRUE(f.fault_row);
   std::filesystem::remove_all(dir);
 }
 
