@@ -59,9 +59,9 @@ std::vector<Candidate> grid(const config::Scenario& base, const std::string& nam
       }
     }
   } else if (name == "smc_pflc") {
-    for (double k : {80.0, 160.0, 320.0, 640.0}) {
-      for (double eta : {50.0, 100.0, 200.0, 400.0, 800.0, 1600.0}) {
-        for (double phi : {0.002, 0.005, 0.01, 0.05, 0.2}) {
+    for (double k : {20.0, 40.0, 80.0, 160.0, 320.0, 640.0}) {
+      for (double eta : {12.5, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0}) {
+        for (double phi : {0.0005, 0.001, 0.002, 0.005, 0.01, 0.05, 0.2}) {
           add("{k_per_s: " + fmt(k) + ", eta_rad_s2: " + fmt(eta) + ", phi_rad_s: " + fmt(phi) + "}",
               [=](config::ControllerSet& c) {
                 c.smc_pflc->k_per_s = k;
@@ -72,8 +72,8 @@ std::vector<Candidate> grid(const config::Scenario& base, const std::string& nam
       }
     }
   } else if (name == "ctc") {
-    for (double kp : {100.0, 400.0, 1600.0, 6400.0}) {
-      for (double kd : {20.0, 40.0, 80.0, 160.0, 320.0}) {
+    for (double kp : {100.0, 400.0, 1600.0, 6400.0, 25600.0, 102400.0, 409600.0, 1638400.0}) {
+      for (double kd : {20.0, 40.0, 80.0, 160.0, 320.0, 640.0, 1280.0, 2560.0, 5120.0, 10240.0}) {
         add("{kp_per_s2: " + fmt(kp) + ", kd_per_s: " + fmt(kd) + "}", [=](config::ControllerSet& c) {
           c.ctc->kp_per_s2 = kp;
           c.ctc->kd_per_s = kd;
@@ -127,18 +127,23 @@ int runTune(const config::Scenario& s, const TuneOptions& o) {
   std::vector<std::size_t> order(cands.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   // Lexicographic, the same for every controller (docs/tuning.md): finite, then settled before
-  // the fault, then within the torque limits, then the smallest max active-joint error over
-  // [t_c, end], then the smallest post-fault Cartesian RMSe.
+  // the fault, then (among settled ones) within the torque limits, then the smallest max
+  // active-joint error over [t_c, end], then the smallest post-fault Cartesian RMSe.
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     const Candidate& x = cands[a];
     const Candidate& y = cands[b];
     if (x.finite != y.finite) return x.finite;
     if (x.converged != y.converged) return x.converged;
-    if (x.within_limits != y.within_limits) return x.within_limits;
+    // Staying within the limits is a virtue only in a controller that does the job: among
+    // candidates that never settle, a gentle one that loses the path must not beat one that
+    // saturates and comes closer.
+    if (x.converged && x.within_limits != y.within_limits) return x.within_limits;
     if (x.objective_rad != y.objective_rad) return x.objective_rad < y.objective_rad;
-    return x.post_fault_rmse_m < y.post_fault_rmse_m;
+    // NaN (diverged before the fault: nothing to score) ranks last, keeping the order strict.
+    const auto score = [](double v) { return std::isnan(v) ? std::numeric_limits<double>::infinity() : v; };
+    return score(x.post_fault_rmse_m) < score(y.post_fault_rmse_m);
   });
-  std::printf("tune %s on %s: %zu candidates; ranked by finite, settled before the fault, within torque limits,\n"
+  std::printf("tune %s on %s: %zu candidates; ranked by finite, settled before the fault, (if settled) within torque limits,\n"
               "then max active-joint error over [t_c, end], then post-fault Cartesian RMSe\n",
               o.controller.c_str(), s.name.c_str(), cands.size());
   std::printf("%-4s %-62s %7s %14s %16s %7s %7s %7s\n", "rank", "gains", "t_c [s]", "max|e_a| [rad]", "post RMSe [mm]",

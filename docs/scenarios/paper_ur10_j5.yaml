@@ -45,5 +45,5 @@ controllers:
            friction_smoothing_rad_s: 1.0e-3, velocity_filter_hz: 0.0, tde_filter_hz: 0.0}
   smc_pflc: {k_per_s: 640, eta_rad_s2: 800, phi_rad_s: 0.05, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
-  ctc: {kp_per_s2: 400, kd_per_s: 320, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
+  ctc: {kp_per_s2: 409600, kd_per_s: 10240, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
   pd_g: {kp_Nm_per_rad: [128000, 128000, 64000, 12800, 12800, 1600], kd_Nms_per_rad: [400, 400, 200, 20, 20, 2]}

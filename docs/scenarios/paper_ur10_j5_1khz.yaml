@@ -44,5 +44,5 @@ controllers:
            friction_smoothing_rad_s: 1.0e-3, velocity_filter_hz: 0.0, tde_filter_hz: 50.0}
   smc_pflc: {k_per_s: 640, eta_rad_s2: 400, phi_rad_s: 0.2, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
-  ctc: {kp_per_s2: 400, kd_per_s: 320, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
+  ctc: {kp_per_s2: 102400, kd_per_s: 1280, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
   pd_g: {kp_Nm_per_rad: [8000, 8000, 4000, 800, 800, 100], kd_Nms_per_rad: [800, 800, 400, 40, 40, 4]}

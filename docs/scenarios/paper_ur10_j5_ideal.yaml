@@ -38,11 +38,11 @@ faults:
 lambda_per_s: 20.0        # shared by all controllers: VDC required velocity, SMC surface slope
 velocity_filter_hz: 0.0   # measured-velocity low-pass for every controller (0 = off)
 controllers:
-  # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5.yaml --controller NAME
-  # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).
+  # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5_ideal.yaml --controller NAME
+  # --out out/tune` for each controller, swept on this scenario (docs/tuning.md, docs/tuning/ideal_*.txt).
   td_vdc: {gamma: 1.5, kv_per_s: 40, kj_Nms_per_rad: 0.5, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, velocity_filter_hz: 0.0, tde_filter_hz: 0.0}
-  smc_pflc: {k_per_s: 640, eta_rad_s2: 800, phi_rad_s: 0.05, friction_compensation: true,
+  smc_pflc: {k_per_s: 20, eta_rad_s2: 12.5, phi_rad_s: 0.01, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
-  ctc: {kp_per_s2: 400, kd_per_s: 320, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
-  pd_g: {kp_Nm_per_rad: [128000, 128000, 64000, 12800, 12800, 1600], kd_Nms_per_rad: [400, 400, 200, 20, 20, 2]}
+  ctc: {kp_per_s2: 400, kd_per_s: 160, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
+  pd_g: {kp_Nm_per_rad: [8000, 8000, 4000, 800, 800, 100], kd_Nms_per_rad: [800, 800, 400, 40, 40, 4]}
