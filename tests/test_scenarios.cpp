@@ -256,6 +256,16 @@ TEST(ScenarioFile, WaypointTimesMustIncrease) {
   EXPECT_THAT(msg, HasSubstr("strictly increasing"));
 }
 
+TEST(ScenarioFile, RepeatNeedsAClosedPath) {
+  const std::string closed = replaced(scenarioText(), "trajectory:\n", "trajectory:\n  repeat: 3\n");
+  EXPECT_EQ(refusal(closed), "accepted");  // the pick-and-place ends where it starts
+  const std::string msg = refusal(replaced(closed, "{p_m: [-0.898, -0.164, 0.492], v_m_s: [0, 0, 0], t_s: 6.0}",
+                                           "{p_m: [-0.898, -0.164, 0.392], v_m_s: [0, 0, 0], t_s: 6.0}"));
+  EXPECT_THAT(msg, HasSubstr("trajectory.repeat: got '3', but the last waypoint's p_m '[-0.898, -0.164, 0.392]'"));
+  EXPECT_THAT(msg, HasSubstr("allowed: 1, or a closed path"));
+  EXPECT_THAT(msg, testing::Not(HasSubstr("trajectory: trajectory")));
+}
+
 TEST(ScenarioFile, WaypointOutOfReachIsRefused) {
   // The YAML list's index (0-based): the fourth entry, the place point.
   const std::string msg = refusal(replaced(scenarioText(), "[-0.500, -0.600, 0.292]", "[-2.500, -0.600, 0.292]"));

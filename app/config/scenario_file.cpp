@@ -363,6 +363,14 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
     }
     s.waypoints.push_back(wp);
   }
+  // A repeated path must close on itself: reported at trajectory.repeat, before the firmware's check.
+  if (auto f = optionalKey(traj, "repeat"); f && s.path_repeats > 1 &&
+                                            (s.waypoints.back().p_W_m - s.waypoints.front().p_W_m).norm() > 1e-9) {
+    const YamlField last = requireKey(element(wps, n - 1), "p_m");
+    fail(*f, "got " + writtenValue(f->node) + ", but the last waypoint's p_m " + writtenValue(last.node) +
+                 " is not the first's " + writtenValue(requireKey(element(wps, 0), "p_m").node),
+         "1, or a closed path (the last waypoint back at the first's p_m) repeated up to 100000 times");
+  }
 
   const YamlField task = requireKey(root, "task");
   requireKeys(task, {"position_gain_per_s", "null_gain_per_s", "damping_m", "passive_velocity_filter_hz",
