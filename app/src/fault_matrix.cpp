@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
-#include <thread>
 
+#include "parallel_for.hpp"
 #include "runner.hpp"
 #include "tdvdc/firmware/fault_codes.hpp"
 
@@ -94,34 +94,27 @@ std::vector<FaultCase> computeFaultMatrix(const config::Scenario& base, const Fa
       }
     }
   }
-  const unsigned workers = std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (unsigned w = 0; w < workers; ++w) {
-    pool.emplace_back([&, w] {
-      for (std::size_t i = w; i < jobs.size(); i += workers) {
-        Job& c = jobs[i];
-        config::Scenario s = base;
-        s.fault_handling = "monitor";
-        s.detector_d = true;
-        s.sim.torque_feedback = c.torque_feedback;
-        s.sim.faults.clear();
-        if (c.joint > 0) {
-          sim::FaultSpec f;
-          f.joint = c.joint;
-          f.kind = c.kind;
-          f.at_s = c.t_fault_s;
-          f.torque_fraction = 0.3;
-          s.sim.faults.push_back(f);
-        }
-        try {
-          c.m = runController(s, "td_vdc", 1000).metrics;
-        } catch (const std::exception& e) {
-          c.error = e.what();
-        }
-      }
-    });
-  }
-  for (auto& t : pool) t.join();
+  parallelFor(jobs.size(), [&](std::size_t i) {
+    Job& c = jobs[i];
+    config::Scenario s = base;
+    s.fault_handling = "monitor";
+    s.detector_d = true;
+    s.sim.torque_feedback = c.torque_feedback;
+    s.sim.faults.clear();
+    if (c.joint > 0) {
+      sim::FaultSpec f;
+      f.joint = c.joint;
+      f.kind = c.kind;
+      f.at_s = c.t_fault_s;
+      f.torque_fraction = 0.3;
+      s.sim.faults.push_back(f);
+    }
+    try {
+      c.m = runController(s, "td_vdc", 1000).metrics;
+    } catch (const std::exception& e) {
+      c.error = e.what();
+    }
+  });
   std::vector<FaultCase> cases;
   cases.reserve(jobs.size());
   for (const Job& j : jobs) cases.push_back(judge(j, base.period_s, o.envelope_m));

@@ -11,8 +11,8 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "cli.hpp"
@@ -24,6 +24,7 @@
 #include "demo.hpp"
 #include "fault_matrix.hpp"
 #include "faults_doc.hpp"
+#include "parallel_for.hpp"
 #include "report.hpp"
 #include "rt_run.hpp"
 #include "runner.hpp"
@@ -76,24 +77,13 @@ std::vector<std::string> splitList(const std::string& s) {
 // Runs the given controllers of a scenario, in parallel over the machine's cores.
 std::vector<tdvdc::app::RunResult> runAll(const tdvdc::config::Scenario& s, const std::vector<std::string>& names) {
   std::vector<tdvdc::app::RunResult> results(names.size());
-  std::vector<std::string> errors(names.size());
-  const std::size_t workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(), static_cast<unsigned>(names.size())));
-  std::vector<std::thread> pool;
-  for (std::size_t w = 0; w < workers; ++w) {
-    pool.emplace_back([&, w] {
-      for (std::size_t i = w; i < names.size(); i += workers) {
-        try {
-          results[i] = tdvdc::app::runController(s, names[i]);
-        } catch (const std::exception& e) {
-          errors[i] = e.what();
-        }
-      }
-    });
-  }
-  for (auto& t : pool) t.join();
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    if (!errors[i].empty()) throw std::runtime_error("controller " + names[i] + ": " + errors[i]);
-  }
+  tdvdc::app::parallelFor(names.size(), [&](std::size_t i) {
+    try {
+      results[i] = tdvdc::app::runController(s, names[i]);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("controller " + names[i] + ": " + e.what());
+    }
+  });
   return results;
 }
 
