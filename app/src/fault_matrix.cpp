@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "parallel_for.hpp"
+#include "report.hpp"
 #include "runner.hpp"
 #include "tdvdc/firmware/fault_codes.hpp"
 
@@ -154,7 +155,7 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
       << (c.detected ? "true" : "false") << ", \"detector\": \"" << (c.detected ? c.detector : "-")
       << "\", \"detection_latency_cycles\": " << c.detection_latency_cycles << ", \"fault_code\": \"" << c.fault_code
       << "\", \"reaction\": \"" << c.reaction << "\", \"outcome\": \"" << c.outcome << "\", \"post_fault_cart_rmse_m\": "
-      << c.post_fault_cart_rmse_m << ", \"max_cart_err_m\": " << c.max_cart_err_m << ", \"stop_cause\": \"" << c.stop_cause
+      << jsonNumber(c.post_fault_cart_rmse_m) << ", \"max_cart_err_m\": " << jsonNumber(c.max_cart_err_m) << ", \"stop_cause\": \"" << c.stop_cause
       << "\", \"infeasible_reason\": \"" << c.infeasible_reason << "\", \"stop_time_s\": " << c.stop_time_s
       << ", \"drift_after_stop_m\": " << c.drift_after_stop_m << "}";
   }

@@ -9,15 +9,17 @@
 
 namespace tdvdc::app {
 
-namespace {
-
-std::string num(double v) {
+std::string jsonNumber(double v) {
   if (!std::isfinite(v)) return "null";
   std::ostringstream os;
   os.precision(10);
   os << v;
   return os.str();
 }
+
+namespace {
+
+std::string num(double v) { return jsonNumber(v); }
 
 template <std::size_t N>
 std::string arr(const std::array<double, N>& a) {
@@ -44,9 +46,16 @@ void printTable(const config::Scenario& s, const std::vector<RunResult>& results
               "t>=t_c [rad]", "[mm]", "[mm]", "exc. [rad]", "", "", "[s]");
   for (const RunResult& r : results) {
     const RunMetrics& m = r.metrics;
-    std::printf("%-9s %9.4f %9.4f %9.4f %7.3f %12.3e %12.5f %12.5f %12.3e %7s %7s %7.2f\n", r.controller.c_str(),
+    // No post-fault window (no fault, or a divergence before it): "-" rather than "nan".
+    const auto mm = [](double v_m) {
+      char buf[16];
+      if (std::isnan(v_m)) return std::string("-");
+      std::snprintf(buf, sizeof buf, "%.5f", 1e3 * v_m);
+      return std::string(buf);
+    };
+    std::printf("%-9s %9.4f %9.4f %9.4f %7.3f %12.3e %12s %12s %12.3e %7s %7s %7.2f\n", r.controller.c_str(),
                 1e3 * m.rmse_m[0], 1e3 * m.rmse_m[1], 1e3 * m.rmse_m[2], m.t_c_s, m.max_active_err_after_tc_rad,
-                1e3 * m.post_fault_cart_rmse_m, 1e3 * m.post_fault_cart_max_m, m.max_passive_excursion_rad,
+                mm(m.post_fault_cart_rmse_m).c_str(), mm(m.post_fault_cart_max_m).c_str(), m.max_passive_excursion_rad,
                 m.finite ? "yes" : "NO", m.within_torque_limits ? "yes" : "no", m.wall_s);
   }
   for (const RunResult& r : results) {

@@ -10,6 +10,9 @@
 
 namespace tdvdc::app {
 
+// A number for a JSON file: shortest form to 10 significant digits; NaN and inf as null.
+std::string jsonNumber(double v);
+
 void printTable(const config::Scenario& s, const std::vector<RunResult>& results);
 // Keys documented in docs/results_format.md.
 void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& path);

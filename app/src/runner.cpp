@@ -214,10 +214,10 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   if (!use_monitor) m.final_mode = fw::modeName(passive == fw::kNoJoints ? fw::Mode::kFullyActuated : fw::Mode::kUnderactuated);
   for (int a = 0; a < 3; ++a) m.rmse_m[static_cast<std::size_t>(a)] = std::sqrt(sum_sq[static_cast<std::size_t>(a)] / std::max(1L, n));
   m.post_fault_cart_rmse_m = post_n > 0 ? std::sqrt(post_sq / static_cast<double>(post_n)) : 0.0;
-  // Diverged before the fault: there is no post-fault tracking to score (NaN: null in
-  // results.json), rather than a 0 that reads as perfect.
-  const bool diverged_before_fault = !m.finite && m.fault_time_s >= 0.0 && n <= fault_cycle;
-  if (diverged_before_fault) {
+  // No post-fault window (no fault, a fault after the end, or a divergence before it): nothing
+  // to score (NaN: null in results.json), rather than a 0 that reads as perfect.
+  const bool diverged_before_fault = !m.finite && n <= fault_cycle;
+  if (fault_cycle >= n) {
     m.post_fault_cart_rmse_m = std::numeric_limits<double>::quiet_NaN();
     m.post_fault_cart_max_m = std::numeric_limits<double>::quiet_NaN();
     m.max_active_err_after_fault_rad = std::numeric_limits<double>::quiet_NaN();
@@ -232,7 +232,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
       if (cart_err_norm[static_cast<std::size_t>(i)] > 0.02 * e0) last_above = i;
     }
   }
-  // A run that diverged before the fault never settled, whatever its error was on the way.
+  // A run that diverged before the fault (or without one) never settled, whatever its error was.
   m.converged = !diverged_before_fault && (last_above + 1 < window || e0 <= 1e-12);
   // Not settled: t_c_s is the end of the window it was judged over (the fault, or the divergence).
   m.t_c_s = static_cast<double>(m.converged ? last_above + 1 : window) * T;

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "parallel_for.hpp"
+#include "report.hpp"
 #include "runner.hpp"
 
 namespace tdvdc::app {
@@ -154,8 +155,8 @@ int runTune(const config::Scenario& s, const TuneOptions& o) {
   for (std::size_t r = 0; r < order.size(); ++r) {
     const Candidate& c = cands[order[r]];
     f << (r ? "," : "") << "\n  {\"rank\": " << r + 1 << ", \"gains\": \"" << c.label << "\", \"objective_rad\": "
-      << (std::isfinite(c.objective_rad) ? fmt(c.objective_rad) : "null") << ", \"post_fault_cart_rmse_m\": "
-      << (std::isfinite(c.post_fault_rmse_m) ? fmt(c.post_fault_rmse_m) : "null") << ", \"t_c_s\": " << fmt(c.t_c_s) << ", \"converged\": " << (c.converged ? "true" : "false")
+      << jsonNumber(c.objective_rad) << ", \"post_fault_cart_rmse_m\": "
+      << jsonNumber(c.post_fault_rmse_m) << ", \"t_c_s\": " << fmt(c.t_c_s) << ", \"converged\": " << (c.converged ? "true" : "false")
       << ", \"finite\": " << (c.finite ? "true" : "false") << ", \"within_torque_limits\": " << (c.within_limits ? "true" : "false") << "}";
   }
   f << "\n]}\n";
