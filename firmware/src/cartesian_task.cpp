@@ -107,7 +107,10 @@ CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, c
   }
   q_start_ = q;
   const double dt = 1e-3;
-  for (double t = path_.startTime(); t <= path_.endTime() + 0.5 * dt; t += dt) {
+  // A repeated path is closed and at rest at its ends, so its repeats revisit the first cycle's
+  // points: walking one cycle is the same test (and 100000 repeats do not cost 1e5 walks).
+  const double check_end_s = path_.waypoint(path_.size() - 1).t_s;
+  for (double t = path_.startTime(); t <= check_end_s + 0.5 * dt; t += dt) {
     const PathSample s = path_.sample(t);
     JointVec q_next;
     if (!ik_.solveNearest(pose(s.p_W_m, R_d_), q, q_next)) {
