@@ -159,6 +159,20 @@ TEST(Scenario, DivergingControllerIsReportedWithItsTime) {
   EXPECT_TRUE(ok.metrics.finite);
 }
 
+TEST(Scenario, RunWithoutAFaultHasNoPostFaultFigures) {
+  // Nothing after a fault to score: null, not a 0 that reads as perfect; the run still settles.
+  config::Scenario s = parse(scenarioText());
+  s.duration_s = 1.0;
+  s.sim.faults.clear();
+  const app::RunResult r = app::runController(s, "td_vdc", 10);
+  EXPECT_TRUE(r.metrics.finite);
+  EXPECT_TRUE(r.metrics.converged);
+  EXPECT_TRUE(std::isnan(r.metrics.post_fault_cart_rmse_m));
+  EXPECT_TRUE(std::isnan(r.metrics.post_fault_cart_max_m));
+  EXPECT_EQ(app::millimetresOrDash(r.metrics.post_fault_cart_rmse_m, 4), "-");
+  EXPECT_EQ(app::millimetresOrDash(0.00123, 4), "1.2300");
+}
+
 // ---- detection by the fault monitor instead of an announced fault ---------------------------
 
 std::string detectText() {

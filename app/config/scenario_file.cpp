@@ -45,12 +45,10 @@ fw::RobotModel loadModelAt(const YamlField& f, const std::string& path) {
 
 // trajectory.flange_orientation_W: the firmware's test (CartesianTask), reported with the matrix.
 void checkRotation(const YamlField& f, const fw::Mat3& R) {
-  const double err = (R.transpose() * R - fw::Mat3::Identity()).norm();
-  const double det = R.determinant();
-  if (err <= fw::kRotationTolerance && det > 0.0) return;
+  if (fw::isRotationMatrix(R)) return;
   fail(f,
-       "got " + writtenValue(f.node) + " (not a rotation matrix: |R^T R - I| = " + shortNumber(err) +
-           ", det = " + shortNumber(det) + ")",
+       "got " + writtenValue(f.node) + " (not a rotation matrix: |R^T R - I| = " + shortNumber(fw::orthonormalityError(R)) +
+           ", det = " + shortNumber(R.determinant()) + ")",
        "a rotation matrix (rows of R_W_flange): orthonormal with det +1, to |R^T R - I| <= " +
            formatNumber(fw::kRotationTolerance) + " (Frobenius norm; write about 10 significant digits)");
 }

@@ -145,10 +145,11 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   f << "{\"scenario\": \"" << base.name << "\", \"cases\": [";
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const FaultCase& c = cases[i];
-    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %-13s %-9s %11.4f %11.4f %9.3f %-16s\n", c.joint, c.kind.c_str(),
+    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %-13s %-9s %11s %11s %9.3f %-16s\n", c.joint, c.kind.c_str(),
                 c.torque_feedback ? "yes" : "no", c.t_fault_s, c.detected ? "yes" : "no", c.detection_latency_cycles,
-                c.fault_code.c_str(), c.reaction.c_str(), c.outcome.c_str(), 1e3 * c.post_fault_cart_rmse_m,
-                1e3 * c.max_cart_err_m, c.stop_time_s, c.infeasible_reason.c_str());
+                c.fault_code.c_str(), c.reaction.c_str(), c.outcome.c_str(),
+                millimetresOrDash(c.post_fault_cart_rmse_m, 4).c_str(), millimetresOrDash(c.max_cart_err_m, 4).c_str(),
+                c.stop_time_s, c.infeasible_reason.c_str());
     if (!c.error.empty()) std::printf("      error: %s\n", c.error.c_str());
     f << (i ? "," : "") << "\n  {\"joint\": " << c.joint << ", \"kind\": \"" << c.kind << "\", \"torque_feedback\": "
       << (c.torque_feedback ? "true" : "false") << ", \"t_fault_s\": " << c.t_fault_s << ", \"detected\": "

@@ -17,14 +17,19 @@ std::string jsonNumber(double v) {
   return os.str();
 }
 
-namespace {
+std::string millimetresOrDash(double v_m, int decimals) {
+  if (std::isnan(v_m)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, 1e3 * v_m);
+  return buf;
+}
 
-std::string num(double v) { return jsonNumber(v); }
+namespace {
 
 template <std::size_t N>
 std::string arr(const std::array<double, N>& a) {
   std::string s = "[";
-  for (std::size_t i = 0; i < N; ++i) s += (i ? ", " : "") + num(a[i]);
+  for (std::size_t i = 0; i < N; ++i) s += (i ? ", " : "") + jsonNumber(a[i]);
   return s + "]";
 }
 
@@ -46,16 +51,9 @@ void printTable(const config::Scenario& s, const std::vector<RunResult>& results
               "t>=t_c [rad]", "[mm]", "[mm]", "exc. [rad]", "", "", "[s]");
   for (const RunResult& r : results) {
     const RunMetrics& m = r.metrics;
-    // No post-fault window (no fault, or a divergence before it): "-" rather than "nan".
-    const auto mm = [](double v_m) {
-      char buf[16];
-      if (std::isnan(v_m)) return std::string("-");
-      std::snprintf(buf, sizeof buf, "%.5f", 1e3 * v_m);
-      return std::string(buf);
-    };
     std::printf("%-9s %9.4f %9.4f %9.4f %7.3f %12.3e %12s %12s %12.3e %7s %7s %7.2f\n", r.controller.c_str(),
                 1e3 * m.rmse_m[0], 1e3 * m.rmse_m[1], 1e3 * m.rmse_m[2], m.t_c_s, m.max_active_err_after_tc_rad,
-                mm(m.post_fault_cart_rmse_m).c_str(), mm(m.post_fault_cart_max_m).c_str(), m.max_passive_excursion_rad,
+                millimetresOrDash(m.post_fault_cart_rmse_m, 5).c_str(), millimetresOrDash(m.post_fault_cart_max_m, 5).c_str(), m.max_passive_excursion_rad,
                 m.finite ? "yes" : "NO", m.within_torque_limits ? "yes" : "no", m.wall_s);
   }
   for (const RunResult& r : results) {
@@ -90,28 +88,28 @@ void printTable(const config::Scenario& s, const std::vector<RunResult>& results
 
 void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& path) {
   std::ofstream f = openOut(path);
-  f << "{\"scenario\": \"" << s.name << "\", \"period_s\": " << num(s.period_s) << ", \"duration_s\": "
-    << num(s.duration_s) << ", \"lambda_per_s\": " << num(s.lambda_per_s) << ", \"controllers\": {";
+  f << "{\"scenario\": \"" << s.name << "\", \"period_s\": " << jsonNumber(s.period_s) << ", \"duration_s\": "
+    << jsonNumber(s.duration_s) << ", \"lambda_per_s\": " << jsonNumber(s.lambda_per_s) << ", \"controllers\": {";
   for (std::size_t i = 0; i < results.size(); ++i) {
     const RunMetrics& m = results[i].metrics;
     f << (i ? ", " : "") << "\n  \"" << results[i].controller << "\": {"
-      << "\"rmse_m\": " << arr(m.rmse_m) << ", \"t_c_s\": " << num(m.t_c_s)
+      << "\"rmse_m\": " << arr(m.rmse_m) << ", \"t_c_s\": " << jsonNumber(m.t_c_s)
       << ", \"converged\": " << (m.converged ? "true" : "false")
-      << ", \"max_active_err_after_tc_rad\": " << num(m.max_active_err_after_tc_rad)
-      << ", \"max_active_err_after_fault_rad\": " << (m.fault_time_s < 0.0 ? "null" : num(m.max_active_err_after_fault_rad))
-      << ", \"max_passive_excursion_rad\": " << num(m.max_passive_excursion_rad)
+      << ", \"max_active_err_after_tc_rad\": " << jsonNumber(m.max_active_err_after_tc_rad)
+      << ", \"max_active_err_after_fault_rad\": " << (m.fault_time_s < 0.0 ? "null" : jsonNumber(m.max_active_err_after_fault_rad))
+      << ", \"max_passive_excursion_rad\": " << jsonNumber(m.max_passive_excursion_rad)
       << ", \"peak_torque_Nm\": " << arr(m.peak_torque_Nm)
-      << ", \"post_fault_cart_rmse_m\": " << num(m.post_fault_cart_rmse_m)
-      << ", \"post_fault_cart_max_m\": " << num(m.post_fault_cart_max_m)
-      << ", \"max_passive_required_torque_Nm\": " << num(m.max_passive_required_torque_Nm)
+      << ", \"post_fault_cart_rmse_m\": " << jsonNumber(m.post_fault_cart_rmse_m)
+      << ", \"post_fault_cart_max_m\": " << jsonNumber(m.post_fault_cart_max_m)
+      << ", \"max_passive_required_torque_Nm\": " << jsonNumber(m.max_passive_required_torque_Nm)
       << ", \"finite\": " << (m.finite ? "true" : "false")
-      << ", \"diverged_at_s\": " << (m.finite ? "null" : num(m.diverged_at_s))
+      << ", \"diverged_at_s\": " << (m.finite ? "null" : jsonNumber(m.diverged_at_s))
       << ", \"within_torque_limits\": " << (m.within_torque_limits ? "true" : "false")
-      << ", \"fault_time_s\": " << (m.fault_time_s < 0.0 ? "null" : num(m.fault_time_s))
-      << ", \"detected_at_s\": " << (m.detected_at_s < 0.0 ? "null" : num(m.detected_at_s))
+      << ", \"fault_time_s\": " << (m.fault_time_s < 0.0 ? "null" : jsonNumber(m.fault_time_s))
+      << ", \"detected_at_s\": " << (m.detected_at_s < 0.0 ? "null" : jsonNumber(m.detected_at_s))
       << ", \"detected_code\": \"" << m.detected_code << "\", \"detected_joint\": " << m.detected_joint
       << ", \"final_mode\": \"" << m.final_mode << "\""
-      << ", \"wall_s\": " << num(m.wall_s) << "}";
+      << ", \"wall_s\": " << jsonNumber(m.wall_s) << "}";
   }
   f << "\n}}\n";
 }
@@ -146,7 +144,7 @@ bool writePlots(const config::Scenario& s, const std::vector<RunResult>& results
       const std::string csv = out_dir + "/" + r.controller + ".csv";
       const double tf = r.metrics.fault_time_s;
       const std::string fault_line =
-          tf >= 0.0 ? "set arrow 1 from " + num(tf) + ", graph 0 to " + num(tf) + ", graph 1 nohead dt 2 lc rgb 'red'\n"
+          tf >= 0.0 ? "set arrow 1 from " + jsonNumber(tf) + ", graph 0 to " + jsonNumber(tf) + ", graph 1 nohead dt 2 lc rgb 'red'\n"
                     : "unset arrow 1\n";
       g << fault_line;
       // Figure 5/6 analogue: joint errors.

@@ -12,6 +12,9 @@ namespace tdvdc::app {
 
 // A number for a JSON file: shortest form to 10 significant digits; NaN and inf as null.
 std::string jsonNumber(double v);
+// A length in m for a table, in mm with `decimals` decimals; NaN (nothing to measure, e.g. no
+// post-fault window) as "-".
+std::string millimetresOrDash(double v_m, int decimals);
 
 void printTable(const config::Scenario& s, const std::vector<RunResult>& results);
 // Keys documented in docs/results_format.md.

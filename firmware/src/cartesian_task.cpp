@@ -70,6 +70,12 @@ PathOutOfReach::PathOutOfReach(int waypoint, const std::string& problem, const s
       problem_(problem),
       allowed_(allowed) {}
 
+double orthonormalityError(const Mat3& R) noexcept { return (R.transpose() * R - Mat3::Identity()).norm(); }
+
+bool isRotationMatrix(const Mat3& R) noexcept {
+  return R.allFinite() && orthonormalityError(R) <= kRotationTolerance && R.determinant() > 0.0;
+}
+
 void validate(const CartesianTaskParams& p) {
   require(p.period_s > 0.0 && p.period_s <= 0.1, "period_s", p.period_s, "a period in (0, 0.1] s");
   require(p.position_gain_per_s >= 0.0, "position_gain_per_s", p.position_gain_per_s, "a gain >= 0 1/s");
@@ -88,10 +94,9 @@ CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, c
                              const JointVec& q_branch_guess_rad, const CartesianTaskParams& params)
     : chain_(makeChain(nominal)), ik_(nominal), path_(path), R_d_(R_W_flange_desired), params_(params) {
   validate(params_);
-  const double orthonormality_error = (R_d_.transpose() * R_d_ - Mat3::Identity()).norm();
-  if (!R_d_.allFinite() || !(orthonormality_error <= kRotationTolerance) || R_d_.determinant() < 0.0) {
+  if (!isRotationMatrix(R_d_)) {
     throw std::invalid_argument("task: the desired flange orientation " + matrix(R_d_) +
-                                " is not a rotation matrix (|R^T R - I| = " + num(orthonormality_error) +
+                                " is not a rotation matrix (|R^T R - I| = " + num(orthonormalityError(R_d_)) +
                                 ", det = " + num(R_d_.determinant()) + "); allowed: orthonormal with det +1, to |R^T R - I| <= " +
                                 num(kRotationTolerance) + " (Frobenius)");
   }
@@ -114,13 +119,9 @@ CartesianTask::CartesianTask(const RobotModel& nominal, const CubicPath& path, c
     const PathSample s = path_.sample(t);
     JointVec q_next;
     if (!ik_.solveNearest(pose(s.p_W_m, R_d_), q, q_next)) {
-      // The waypoint the path is heading to (0-based, as in the path's list), t folded into the
-      // first cycle of a repeated path.
-      const double cycle_s = path_.waypoint(path_.size() - 1).t_s - path_.startTime();
-      const double t_first = t - cycle_s * std::clamp(std::floor((t - path_.startTime()) / cycle_s), 0.0,
-                                                      static_cast<double>(path_.repeats() - 1));
+      // The waypoint the path is heading to (0-based, as in the path's list; t is in the first cycle).
       int k = 1;
-      while (k < path_.size() - 1 && t_first > path_.waypoint(k).t_s) ++k;
+      while (k < path_.size() - 1 && t > path_.waypoint(k).t_s) ++k;
       char at[48];
       std::snprintf(at, sizeof at, "%.6g", t);
       throw PathOutOfReach(k, std::string("the path leaves the workspace on the way to it, at t = ") + at + " s, p = " +

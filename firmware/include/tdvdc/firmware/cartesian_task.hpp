@@ -39,6 +39,8 @@ void validate(const CartesianTaskParams& params);
 
 // The desired flange orientation must be a rotation: |R^T R - I| (Frobenius) <= this, det R > 0.
 inline constexpr double kRotationTolerance = 1e-9;
+[[nodiscard]] double orthonormalityError(const Mat3& R) noexcept;  // |R^T R - I|, Frobenius
+[[nodiscard]] bool isRotationMatrix(const Mat3& R) noexcept;      // the test above, NaN-safe
 
 // Set-up: the path leaves the workspace. Carries the waypoint the path was heading to (0: the
 // start itself), the problem (where, and how far the wrist centre is) and the reach of the IK in
