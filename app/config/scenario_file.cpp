@@ -401,12 +401,8 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
 }
 
 Scenario loadScenario(const std::string& path) {
-  const YamlField probe = loadYamlFile(path);  // a missing or malformed file is reported here
-  (void)probe;
-  std::ifstream in(path);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const std::string base = std::filesystem::path(path).parent_path().string();
-  return parseScenario(text, path, base.empty() ? "." : base);
+  const ConfigFileText file = readConfigFile(path);  // a missing file is reported here, malformed YAML by the parse
+  return parseScenario(file.text, path, file.base_dir);
 }
 
 }  // namespace tdvdc::config

@@ -267,7 +267,7 @@ std::string formatNumber(double v) {
 
 // ---- documents --------------------------------------------------------------------------------
 
-YamlField loadYamlFile(const std::string& path) {
+ConfigFileText readConfigFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     const int err = errno;
@@ -277,8 +277,13 @@ YamlField loadYamlFile(const std::string& path) {
   std::ostringstream buf;
   buf << in.rdbuf();
   if (in.bad()) throw ConfigError(path + ": read error");
-  return parseYamlText(buf.str(), path);
+  // The parent directory, as std::filesystem::path::parent_path() has it.
+  const std::size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  return ConfigFileText{buf.str(), dir};
 }
+
+YamlField loadYamlFile(const std::string& path) { return parseYamlText(readConfigFile(path).text, path); }
 
 YamlField parseYamlText(const std::string& text, const std::string& source_name) {
   return YamlField{YamlContext(source_name), parseSingleDocument(text, source_name),

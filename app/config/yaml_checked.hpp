@@ -105,6 +105,13 @@ struct NumberRange {
 // malformed YAML (with yaml-cpp's line/column) or several documents throw ConfigError naming the
 // file. An empty file gives a null root node (which requireKeys() then refuses).
 [[nodiscard]] YamlField loadYamlFile(const std::string& path);
+// A config file's text and its directory, against which relative paths inside it resolve ("."
+// for a bare file name). A file that cannot be opened or read throws ConfigError naming it.
+struct ConfigFileText {
+  std::string text;
+  std::string base_dir;
+};
+[[nodiscard]] ConfigFileText readConfigFile(const std::string& path);
 // The same for text already in memory; `source_name` stands in for the file name in messages.
 [[nodiscard]] YamlField parseYamlText(const std::string& text, const std::string& source_name);
 
