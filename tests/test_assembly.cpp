@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "config/scenario_file.hpp"
 #include "firmware_loop.hpp"
@@ -202,9 +203,11 @@ TEST(ControlLoop, TheBackendsOwnFaultsReachTheModeMachine) {
   fw::AssemblyOptions ao;
   ao.horizon_s = s.experiment.duration_s;
   ao.command_latency_cycles = bus.commandLatencyCycles();
+  ao.flight_recorder = true;
   fw::FirmwareAssembly firmware(s.firmware, s.experiment.path, ao);
   drives.setInitialState(firmware.task().startJoints() + s.experiment.initial_offset_rad, fw::JointVec::Zero());
   hal::ControlLoop loop(firmware.cycle(), bus);
+  ASSERT_NE(firmware.flightRecorder(), nullptr);
   hal::BusFeedback first;
   bus.start(first);
   loop.start(first);
@@ -218,11 +221,21 @@ TEST(ControlLoop, TheBackendsOwnFaultsReachTheModeMachine) {
     }
     if (k == 14000) {
       EXPECT_EQ(firmware.cycle().mode(), fw::Mode::kFullyActuated) << "a warning changes nothing";
+      EXPECT_EQ(firmware.cycle().firstFault().code, fw::FaultCode::kNone) << "a warning is not the first fault";
+      EXPECT_EQ(firmware.cycle().record().fault_code, 0);
+      EXPECT_FALSE(firmware.flightRecorder()->frozen()) << "a warning does not spend the recorder's freeze";
     }
   }
   EXPECT_EQ(warnings, 1);
+  EXPECT_EQ(firmware.cycle().warnings(), 1u) << "counted, as data";
   EXPECT_EQ(bus_offs, 6);
-  EXPECT_EQ(firmware.cycle().firstFault().code, fw::FaultCode::kBusErrorPassive) << "reported first, as data";
+  EXPECT_EQ(firmware.cycle().firstFault().code, fw::FaultCode::kBusOff) << "the hard fault is the first fault";
+  EXPECT_TRUE(firmware.flightRecorder()->frozen()) << "frozen on the bus-off, 0.5 s before the end";
+  std::vector<fw::CycleRecord> history;
+  ASSERT_GT(firmware.flightRecorder()->snapshot(history), 0u);
+  // Frozen by the bus-off (cycle 15000) plus the 0.5 s after it, not by the warning at 5000.
+  EXPECT_LT(history.front().cycle, BackendFaults::kBusOffCycle) << "the history before the bus-off";
+  EXPECT_GT(history.back().cycle, BackendFaults::kBusOffCycle) << "and its aftermath, not the warning's";
   EXPECT_EQ(firmware.cycle().mode(), fw::Mode::kLatched) << "bus-off: a safe stop, then the latch";
   EXPECT_EQ(firmware.cycle().decision().cause, fw::FaultCode::kBusOff);
 }

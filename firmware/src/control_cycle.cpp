@@ -50,6 +50,7 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
   rejoin_pending_ = false;
   fault_reset_pending_ = false;
   first_fault_ = {};
+  warnings_ = 0;
   infeasible_reason_ = InfeasibleReason::kNone;
   record_ = {};
 }
@@ -61,6 +62,7 @@ bool ControlCycle::operatorReset(JointMask rejoin) noexcept {
   monitor_->reset();
   stopping_ = false;
   first_fault_ = {};
+  warnings_ = 0;
   infeasible_reason_ = InfeasibleReason::kNone;
   rejoin_pending_ = true;
   fault_reset_pending_ = true;
@@ -130,6 +132,7 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
   cmd.fault_reset = fault_reset_pending_ ? kAll : kNoJoints;
   fault_reset_pending_ = false;
   int n = 0;
+  int hard_events = 0;
   if (monitor_ != nullptr) {
     // Drives switched off by the last decision (a stop, the latch) get no torque and are not
     // judged on their actuators: they are not supposed to deliver anything.
@@ -153,7 +156,18 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     for (int i = 0; extra_events != nullptr && i < extra_count && n < kMaxEvents; ++i) {
       events_[static_cast<std::size_t>(n++)] = extra_events[i];
     }
-    if (n > 0 && first_fault_.code == FaultCode::kNone) first_fault_ = events_[0];
+    // A warning (e.g. a CAN controller's error-passive) is reported, counted and passed on, but it
+    // is not "the fault": it must not take the first-fault slot or spend the flight recorder's
+    // one freeze, which belong to the hard fault that changes the mode.
+    for (int i = 0; i < n; ++i) {
+      const FaultEvent& e = events_[static_cast<std::size_t>(i)];
+      if (faultSeverity(e.code) == Severity::kHard) {
+        ++hard_events;
+        if (first_fault_.code == FaultCode::kNone) first_fault_ = e;
+      } else {
+        ++warnings_;
+      }
+    }
     feasibility_.t_s = t_s_;
     feasibility_.last = InfeasibleReason::kNone;
     decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
@@ -193,7 +207,7 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
   fillRecord(cmd);
   if (recorder_ != nullptr) {
     recorder_->record(record_);
-    if (n > 0) recorder_->freeze(params_.flight_post_trigger_records);  // a no-op while one is pending
+    if (hard_events > 0) recorder_->freeze(params_.flight_post_trigger_records);  // a no-op while one is pending
   }
   ++cycle_;
 }

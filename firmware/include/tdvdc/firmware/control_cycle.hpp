@@ -88,8 +88,11 @@ class ControlCycle {
   [[nodiscard]] Mode mode() const noexcept { return decision_.mode; }
   [[nodiscard]] bool stopping() const noexcept { return stopping_; }
   [[nodiscard]] std::uint64_t cycles() const noexcept { return cycle_; }
-  // The first fault confirmed (by the monitor or the executive), kNone if none yet.
+  // The first hard fault confirmed (by the monitor, the executive or the bus), kNone if none yet.
+  // Warnings (Severity::kWarning) never take this slot nor freeze the flight recorder.
   [[nodiscard]] const FaultEvent& firstFault() const noexcept { return first_fault_; }
+  // Warning events seen since the last reset (counted, passed to the mode machine, which ignores them).
+  [[nodiscard]] std::uint64_t warnings() const noexcept { return warnings_; }
   [[nodiscard]] InfeasibleReason infeasibleReason() const noexcept { return infeasible_reason_; }
   // The last cycle's record (after monitor()): what the flight recorder got, for telemetry.
   [[nodiscard]] const CycleRecord& record() const noexcept { return record_; }
@@ -133,6 +136,7 @@ class ControlCycle {
   bool stopping_ = false;
   bool rejoin_pending_ = false;
   bool fault_reset_pending_ = false;
+  std::uint64_t warnings_ = 0;
   JointVec q_stop_ = JointVec::Zero();
   JointVec qd_stop_ = JointVec::Zero();
   FaultEvent first_fault_;
