@@ -270,10 +270,11 @@ TEST(ModeMachine, SafeStopCodesStopFromFullyActuated) {
     EXPECT_TRUE(d.mode_changed);
     EXPECT_EQ(d.passive, fw::kNoJoints);
     EXPECT_EQ(d.newly_passive, fw::kNoJoints);
-    // The observable active joints brake under control; a joint whose feedback is lost is
-    // disabled and held by its brake.
+    // The observable active joints brake under control; a joint whose feedback is lost gets its
+    // brake, and its drive holds until the brake bites (the hand-over), then is disabled.
     const fw::JointMask lost = fw::makesUnobservable(c) ? bit(2) : fw::kNoJoints;
-    EXPECT_EQ(d.enable, kAll & ~lost);
+    EXPECT_EQ(d.enable, kAll);
+    EXPECT_EQ(d.holding, lost);
     EXPECT_EQ(d.brake, lost);
     EXPECT_EQ(d.cause, c);
     EXPECT_EQ(m.causeJoint(), 2);
@@ -291,7 +292,8 @@ TEST(ModeMachine, SafeStopCodesStopFromUnderactuated) {
     EXPECT_TRUE(d.safe_stop_started);
     EXPECT_EQ(d.passive, bit(4));
     const fw::JointMask lost = fw::makesUnobservable(c) ? bit(1) : fw::kNoJoints;
-    EXPECT_EQ(d.enable, kAll & ~bit(4) & ~lost);
+    EXPECT_EQ(d.enable, kAll & ~bit(4));  // the lost joint holds until its brake bites
+    EXPECT_EQ(d.holding, lost);            // never the passive one: its actuator is the fault
     EXPECT_EQ(d.brake, bit(4) | lost);  // the free passive joint is braked once stopping
     EXPECT_EQ(d.cause, c);
   }
@@ -471,11 +473,14 @@ TEST(ModeMachine, NoAutomaticReturnFromLatched) {
   ModeMachine m(params());
   cycle(m, FaultCode::kDriveEmcy, 5);
   latch(m, FaultCode::kEncoderJump, 1);
+  const int hold = static_cast<int>(std::ceil(m.params().brake_hold_s / m.params().period_s - 1e-9));
   for (int k = 0; k < 20000; ++k) {
     const Step d = cycle(m);  // healthy, feasible, at rest: still latched
     ASSERT_EQ(d.mode, Mode::kLatched);
     ASSERT_EQ(d.passive, bit(5));
-    ASSERT_EQ(d.enable, fw::kNoJoints);  // latched: every drive off, every brake on
+    if (k >= hold) {
+      ASSERT_EQ(d.enable, fw::kNoJoints);  // latched: every drive off (after the hand-over), every brake on
+    }
     ASSERT_EQ(d.brake, kAll);
   }
   // New faults are recorded but nothing leaves the latch.
@@ -484,6 +489,71 @@ TEST(ModeMachine, NoAutomaticReturnFromLatched) {
   EXPECT_EQ(d.newly_passive, bit(0));
   EXPECT_EQ(d.passive, bit(0) | bit(5));
   EXPECT_EQ(cycle(m, FaultCode::kTaskInfeasible).mode, Mode::kLatched);
+}
+
+// ---- Brake hand-over ------------------------------------------------------------------------------
+
+// Every joint with a working actuator holds for exactly ceil(brake_hold_s / period_s) cycles after
+// its brake is requested, then its drive is disabled; a passive joint never holds.
+TEST(ModeMachine, DrivesHoldUntilTheirBrakesHaveHadTimeToBite) {
+  for (double hold_s : {0.0, 0.01, 0.024, 0.1}) {
+    ModeParams p = params(1e-4);
+    p.brake_hold_s = hold_s;
+    ModeMachine m(p);
+    const int hold = static_cast<int>(std::ceil(hold_s / 1e-4 - 1e-9));
+    SCOPED_TRACE("brake_hold_s " + std::to_string(hold_s));
+    cycle(m, FaultCode::kDriveReportedFault, 4);  // joint 5 passive, free
+    // Joint 2's encoder freezes: a stop; joint 2 braked at once, holding until its brake bites.
+    // Moving at 1 rad/s when it stops: the ramp (1/6 s) outlasts the longest hand-over here.
+    const JointVec qd = JointVec::Constant(1.0);
+    int held = 0;
+    Step d = cycle(m, FaultCode::kEncoderFrozen, 1, true, qd);
+    ASSERT_EQ(d.mode, Mode::kSafeStop);
+    for (int k = 0; k < hold + 10 && d.mode == Mode::kSafeStop; ++k) {
+      EXPECT_TRUE(fw::inMask(d.brake, 1));
+      EXPECT_FALSE(fw::inMask(d.enable, 4)) << "the passive joint never holds";
+      EXPECT_FALSE(fw::inMask(d.holding, 4));
+      if (fw::inMask(d.enable, 1)) {
+        EXPECT_TRUE(fw::inMask(d.holding, 1));
+        EXPECT_EQ(held, k) << "held from the first cycle, without a gap";
+        ++held;
+      }
+      d = cycle(m, FaultCode::kNone, -1, true, qd);
+    }
+    EXPECT_EQ(d.mode, Mode::kSafeStop);
+    EXPECT_EQ(held, hold) << "held exactly the hand-over time";
+    // At rest the stop ends in the latch: every non-passive drive holds again for the hand-over.
+    while (d.mode != Mode::kLatched) d = cycle(m);
+    int latched_hold = 0;
+    for (int k = 0; k < hold + 10; ++k) {
+      EXPECT_EQ(d.brake, kAll);
+      if (d.enable != fw::kNoJoints) {
+        // joint 2's brake was requested long ago: it is not held again; joint 5 is passive
+        EXPECT_EQ(d.enable, kAll & ~bit(1) & ~bit(4));
+        EXPECT_EQ(d.holding, d.enable);
+        ++latched_hold;
+      }
+      d = cycle(m);
+    }
+    EXPECT_EQ(latched_hold, hold);
+  }
+}
+
+TEST(ModeMachine, BrakeHoldOutOfRangeIsRefusedByName) {
+  ModeParams p = params();
+  p.brake_hold_s = -0.001;
+  EXPECT_THROW(
+      {
+        try {
+          ModeMachine m(p);
+        } catch (const std::invalid_argument& e) {
+          EXPECT_THAT(e.what(), HasSubstr("brake_hold_s"));
+          throw;
+        }
+      },
+      std::invalid_argument);
+  p.brake_hold_s = 0.2;
+  EXPECT_THROW(ModeMachine{p}, std::invalid_argument);
 }
 
 // ---- operatorReset --------------------------------------------------------------------------------

@@ -123,7 +123,8 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
 }
 
 void readReactions(const YamlField& r, fw::ModeParams& p) {
-  requireKeys(r, {"on_actuator_fault", "max_passive", "stop_decel_rad_s2", "max_stop_time_s", "stopped_speed_rad_s"});
+  requireKeys(r, {"on_actuator_fault", "max_passive", "stop_decel_rad_s2", "max_stop_time_s", "stopped_speed_rad_s",
+                  "brake_hold_s"});
   if (auto f = optionalKey(r, "on_actuator_fault")) {
     requireSequence(*f, fw::kNumJoints);
     for (std::size_t i = 0; i < fw::kNumJoints; ++i) {
@@ -135,6 +136,7 @@ void readReactions(const YamlField& r, fw::ModeParams& p) {
   if (auto f = optionalKey(r, "stop_decel_rad_s2")) p.stop_decel_rad_s2 = readJointVec(*f, NumberRange::finite());
   if (auto f = optionalKey(r, "max_stop_time_s")) p.max_stop_time_s = readDouble(*f, NumberRange::finite());
   if (auto f = optionalKey(r, "stopped_speed_rad_s")) p.stopped_speed_rad_s = readDouble(*f, NumberRange::finite());
+  if (auto f = optionalKey(r, "brake_hold_s")) p.brake_hold_s = readDouble(*f, NumberRange::finite());
   check(r, [&] { fw::validate(p); });
 }
 

@@ -12,6 +12,7 @@
 #include "report.hpp"
 #include "runner.hpp"
 #include "tdvdc/firmware/fault_codes.hpp"
+#include "tdvdc/firmware/mode_machine.hpp"
 
 namespace tdvdc::app {
 
@@ -39,6 +40,18 @@ std::string reactionOf(const RunMetrics& m) {
   return "none";
 }
 
+// What the firmware did with its first code: the mode machine's reaction to it (fw::faultReaction).
+// A passive joint that the feasibility check then cannot spare ends in a stop caused by
+// task_infeasible: still the passive reaction, the stop is the check's.
+std::string reactionTakenOf(const RunMetrics& m) {
+  if (m.detected_at_s < 0.0) return "none";
+  for (fw::FaultCode c : fw::kAllFaultCodes) {
+    if (m.detected_code == fw::faultName(c)) return fw::reactionName(fw::faultReaction(c));
+  }
+  return "unknown";
+}
+
+
 FaultCase judge(const Job& c, double period_s, double envelope_m) {
   const RunMetrics& m = c.m;
   FaultCase r;
@@ -55,6 +68,18 @@ FaultCase judge(const Job& c, double period_s, double envelope_m) {
   r.detection_latency_cycles = r.detected ? std::lround((m.detected_at_s - c.t_fault_s) / period_s) : -1;
   r.fault_code = m.detected_code;
   r.reaction = reactionOf(m);
+  r.fault_class = faultClassOf(r.kind);
+  r.expected_codes = codesOfClass(r.fault_class);
+  r.isolated_joint = any ? m.detected_joint : 0;
+  r.isolation_correct = r.detected && r.isolated_joint == c.joint &&
+                        std::find(r.expected_codes.begin(), r.expected_codes.end(), m.detected_code) != r.expected_codes.end();
+  // Actuation faults: the joint goes passive. Sensing faults (the joint can no longer be seen) and
+  // communication faults: a stop for the fault itself, not one that continues without the joint.
+  r.reaction_expected = r.fault_class == "actuation" ? "passive" : r.fault_class == "none" ? "none" : "safe_stop";
+  r.reaction_taken = reactionTakenOf(m);
+  r.reaction_correct = r.reaction_taken == r.reaction_expected &&
+                       (r.reaction_expected != "safe_stop" || (m.stop_started_at_s >= 0.0 && m.stop_cause == m.detected_code));
+  r.stop_drift_rad = m.stop_started_at_s >= 0.0 ? m.max_joint_drift_after_stop_rad : -1.0;
   r.post_fault_cart_rmse_m = m.post_fault_cart_rmse_m;
   r.max_cart_err_m = m.post_fault_cart_max_m;
   r.stop_cause = m.stop_cause;
@@ -74,6 +99,32 @@ FaultCase judge(const Job& c, double period_s, double envelope_m) {
 }
 
 }  // namespace
+
+std::string faultClassOf(const std::string& kind) {
+  if (kind == "actuator_dead_reported" || kind == "actuator_dead_silent" || kind == "torque_capped" ||
+      kind == "drive_trip" || kind == "drive_not_enabled") {
+    return "actuation";
+  }
+  if (kind == "encoder_frozen") return "sensing";
+  if (kind == "drive_silent" || kind == "bus_off") return "communication";
+  if (kind == "none") return "none";
+  throw std::invalid_argument("fault-matrix: no fault class for kind '" + kind + "'");
+}
+
+std::vector<std::string> codesOfClass(const std::string& fault_class) {
+  std::vector<fw::FaultCode> codes;
+  using C = fw::FaultCode;
+  if (fault_class == "actuation") {
+    codes = {C::kDriveReportedFault, C::kDriveEmcy, C::kTorqueTrackingResidual, C::kActuatorIneffective, C::kDriveNotEnabled};
+  } else if (fault_class == "sensing") {
+    codes = {C::kEncoderFrozen, C::kEncoderJump};
+  } else if (fault_class == "communication") {
+    codes = {C::kFeedbackStale, C::kHeartbeatTimeout, C::kBusError, C::kBusOff, C::kLinkDown};
+  }
+  std::vector<std::string> names;
+  for (C c : codes) names.emplace_back(fw::faultName(c));
+  return names;
+}
 
 std::vector<FaultCase> computeFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   if (!base.firmware.controllers.td_vdc) throw std::invalid_argument("fault-matrix: the scenario must list td_vdc");
@@ -131,6 +182,10 @@ FaultMatrixSummary summarize(const std::vector<FaultCase>& cases) {
     if (c.detected) ++s.detected;
     if (c.false_detection) ++s.false_detections;
     if (c.outcome == "lost") ++s.lost;
+    if (c.joint > 0 && c.isolation_correct) ++s.isolated_correctly;
+    if (c.joint > 0 && c.detected && !c.isolation_correct) ++s.isolated_wrongly;
+    if (c.joint > 0 && !c.detected) ++s.missed;
+    if (!c.reaction_correct) ++s.reactions_wrong;
   }
   return s;
 }
@@ -141,16 +196,20 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   const std::string path = o.out_dir + "/fault_matrix.json";
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
-  std::printf("%5s %-24s %6s %7s %8s %8s %-26s %-13s %-9s %11s %11s %9s %-16s\n", "joint", "kind", "torque", "t_f [s]",
-              "detected", "latency", "code", "reaction", "outcome", "post [mm]", "max [mm]", "stop [s]", "infeasible");
+  std::printf("%5s %-24s %6s %7s %8s %8s %-26s %5s %-9s %-10s %-10s %-9s %11s %11s %9s %10s %-16s\n", "joint", "kind",
+              "torque", "t_f [s]", "detected", "latency", "code", "on", "isolation", "expected", "reaction", "outcome",
+              "post [mm]", "max [mm]", "stop [s]", "drift[rad]", "infeasible");
   Json json_cases = Json::array();
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const FaultCase& c = cases[i];
-    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %-13s %-9s %11s %11s %9.3f %-16s\n", c.joint, c.kind.c_str(),
-                c.torque_feedback ? "yes" : "no", c.t_fault_s, c.detected ? "yes" : "no", c.detection_latency_cycles,
-                c.fault_code.c_str(), c.reaction.c_str(), c.outcome.c_str(),
+    const char* isolation = c.joint == 0 ? "-" : !c.detected ? "missed" : c.isolation_correct ? "correct" : "WRONG";
+    const std::string taken = c.reaction_correct ? c.reaction_taken : c.reaction_taken + "(!)";
+    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %5d %-9s %-10s %-10s %-9s %11s %11s %9.3f %10.4f %-16s\n", c.joint,
+                c.kind.c_str(), c.torque_feedback ? "yes" : "no", c.t_fault_s, c.detected ? "yes" : "no",
+                c.detection_latency_cycles, c.fault_code.c_str(), c.isolated_joint, isolation,
+                c.reaction_expected.c_str(), taken.c_str(), c.outcome.c_str(),
                 millimetresOrDash(c.post_fault_cart_rmse_m, 4).c_str(), millimetresOrDash(c.max_cart_err_m, 4).c_str(),
-                c.stop_time_s, c.infeasible_reason.c_str());
+                c.stop_time_s, c.stop_drift_rad, c.infeasible_reason.c_str());
     if (!c.error.empty()) std::printf("      error: %s\n", c.error.c_str());
     json_cases.push_back({
         {"joint", c.joint},
@@ -167,8 +226,16 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
         {"max_cart_err_m", jsonNumber(c.max_cart_err_m)},
         {"stop_cause", c.stop_cause},
         {"infeasible_reason", c.infeasible_reason},
-        {"stop_time_s", jsonNumber(c.stop_time_s)},
+        {"stop_time_s", c.stop_time_s >= 0.0 ? jsonNumber(c.stop_time_s) : Json(nullptr)},
         {"drift_after_stop_m", jsonNumber(c.drift_after_stop_m)},
+        {"isolated_joint", c.isolated_joint},
+        {"fault_class", c.fault_class},
+        {"expected_codes", c.expected_codes},
+        {"isolation_correct", c.isolation_correct},
+        {"reaction_expected", c.reaction_expected},
+        {"reaction_taken", c.reaction_taken},
+        {"reaction_correct", c.reaction_correct},
+        {"stop_drift_rad", c.stop_drift_rad >= 0.0 ? jsonNumber(c.stop_drift_rad) : Json(nullptr)},
     });
   }
   const FaultMatrixSummary s = summarize(cases);
@@ -177,13 +244,17 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
       {"cases", json_cases},
       {"summary",
        {{"cases", s.cases}, {"faults", s.faults}, {"detected", s.detected}, {"false_detections", s.false_detections},
-        {"lost", s.lost}}},
+        {"lost", s.lost}, {"isolated_correctly", s.isolated_correctly}, {"isolated_wrongly", s.isolated_wrongly},
+        {"missed", s.missed}, {"reactions_wrong", s.reactions_wrong}}},
   };
   f << jsonText(j);
   f.close();
   if (!f) throw std::runtime_error("cannot write " + path);
-  std::printf("\n%d cases (%d with a fault): %d detected, %d false detections, %d lost; wrote %s\n", s.cases, s.faults,
-              s.detected, s.false_detections, s.lost, path.c_str());
+  std::printf(
+      "\n%d cases (%d with a fault): %d isolated correctly, %d isolated wrongly, %d missed, %d false detections, "
+      "%d wrong reactions, %d lost; wrote %s\n",
+      s.cases, s.faults, s.isolated_correctly, s.isolated_wrongly, s.missed, s.false_detections, s.reactions_wrong, s.lost,
+      path.c_str());
   return 0;
 }
 

@@ -25,6 +25,20 @@ struct FaultCase {
   bool detected = false;          // a fault confirmed at or after the injection (fault cases)
   bool false_detection = false;   // fault-free: anything confirmed; fault cases: confirmed before it
   std::string detector = "-";     // letter of the confirming detector
+  // Isolation: the first confirmed (hard) code and its joint against what the injected kind must
+  // produce (faultClassOf / expectedCodes): a code of the kind's class, on the injected joint.
+  int isolated_joint = 0;         // 1-based joint of the first confirmed code, 0 = none
+  std::string fault_class = "none";  // actuation | sensing | communication | none
+  std::vector<std::string> expected_codes;
+  bool isolation_correct = false; // fault cases: detected, right joint, a code of the right class
+  // Reaction: what the firmware did with its first code against what the kind calls for.
+  //   passive    the joint goes passive (underactuated, or then a stop the feasibility check asks for)
+  //   safe_stop  a stop for the fault itself (the joint is unobservable or the bus is gone)
+  //   none       nothing (fault-free runs)
+  std::string reaction_expected = "none";
+  std::string reaction_taken = "none";
+  bool reaction_correct = false;
+  double stop_drift_rad = -1.0;   // max |q_j(t) - q_j(stop start)| over joints, true positions; < 0: no stop
   long detection_latency_cycles = -1;
   std::string fault_code = "none";
   std::string reaction = "none";  // underactuated | safe_stop | none
@@ -40,7 +54,15 @@ struct FaultCase {
 
 struct FaultMatrixSummary {
   int cases = 0, faults = 0, detected = 0, false_detections = 0, lost = 0;
+  int isolated_correctly = 0;  // fault cases: right joint and a code of the right class
+  int isolated_wrongly = 0;    // fault cases detected after the fault with a wrong joint or class
+  int missed = 0;              // fault cases with nothing confirmed at or after the fault
+  int reactions_wrong = 0;     // any case whose reaction is not the expected one
 };
+
+// The class of fault an injected kind is, and the codes that isolate it correctly.
+[[nodiscard]] std::string faultClassOf(const std::string& kind);
+[[nodiscard]] std::vector<std::string> codesOfClass(const std::string& fault_class);
 
 // Runs every case (in parallel over the machine's cores) and judges it.
 std::vector<FaultCase> computeFaultMatrix(const config::Scenario& scenario, const FaultMatrixOptions& options);

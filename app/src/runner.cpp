@@ -92,6 +92,7 @@ class RunMeter {
   fw::JointMask passive_ = fw::kNoJoints;
   long stop_cycle_ = -1;
   fw::Vec3 p_at_stop_ = fw::Vec3::Zero();
+  fw::JointVec q_at_stop_ = fw::JointVec::Zero();
   fw::Vec3 e_cart_ = fw::Vec3::Zero();
 };
 
@@ -129,11 +130,18 @@ void RunMeter::afterCompute(long k, double t) {
   if (use_monitor_) noteModes(k, t);
 
   const fw::Vec3 p_true = fw::flangePose(plant_chain_, q_true).translation();
-  if (k == stop_cycle_) p_at_stop_ = p_true;
+  if (k == stop_cycle_) {
+    p_at_stop_ = p_true;
+    q_at_stop_ = q_true;
+  }
   e_cart_ = task.desired().p_W_m - p_true;
   for (int a = 0; a < 3; ++a) sum_sq_[static_cast<std::size_t>(a)] += e_cart_[a] * e_cart_[a];
   cart_err_norm_[static_cast<std::size_t>(k)] = e_cart_.norm();
   if (stop_cycle_ >= 0) m_.max_drift_after_stop_m = std::max(m_.max_drift_after_stop_m, (p_true - p_at_stop_).norm());
+  if (stop_cycle_ >= 0) {
+    m_.max_joint_drift_after_stop_rad =
+        std::max(m_.max_joint_drift_after_stop_rad, (q_true - q_at_stop_).cwiseAbs().maxCoeff());
+  }
   double worst = 0.0;
   for (int j = 0; j < fw::kNumJoints; ++j) {
     if (fw::inMask(passive_, j)) {

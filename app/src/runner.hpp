@@ -42,6 +42,9 @@ struct RunMetrics {
   std::string infeasible_reason = "none";  // for stop_cause task_infeasible: which test failed
   double stopped_at_s = -1.0;
   double max_drift_after_stop_m = 0.0;
+  // The same in joint space, from the plant's true positions (not the encoders, which may be the
+  // fault): max over joints and time of |q_j(t) - q_j(stop start)| [rad].
+  double max_joint_drift_after_stop_rad = 0.0;
   // Detector d's probe, over the run (margins to its thresholds on a fault-free run).
   double min_probe_ratio = 1.0;
   double max_probe_boost = 1.0;

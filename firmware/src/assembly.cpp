@@ -99,6 +99,7 @@ FirmwareAssembly::FirmwareAssembly(const FirmwareConfig& config, const TaskPath&
   cycle_params.period_s = T;
   cycle_params.velocity_filter_hz = config_.velocity_filter_hz;
   cycle_params.flight_post_trigger_records = records(config_.flight_recorder.aftermath_s, T);
+  cycle_params.holding_model = model_.get();
   if (config_.fault_handling == FaultHandling::kMonitor) {
     MonitorParams& mp = config_.monitor;
     mp.period_s = T;

@@ -1,5 +1,9 @@
 #include "tdvdc/firmware/control_cycle.hpp"
 
+#include "tdvdc/firmware/dynamics.hpp"
+
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "tdvdc/firmware/filters.hpp"
@@ -53,6 +57,10 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
   warnings_ = 0;
   infeasible_reason_ = InfeasibleReason::kNone;
   record_ = {};
+  last_tau_Nm_.setZero();
+  trusted_qd_rad_s_.setZero();
+  predicted_qd_rad_s_.setZero();
+  held_open_loop_ = kNoJoints;
 }
 
 void ControlCycle::forcePassive(JointMask passive) noexcept { forced_ = static_cast<JointMask>(forced_ | passive); }
@@ -83,6 +91,9 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
     q_[j] = drive[k].position_rad;
     const double v = drive[k].velocity_rad_s;
     qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
+    // What the encoder said last while it was still moving (a frozen or silent one repeats itself).
+    if (cycle_ == 0 || q_[j] != prev_q_rad_[j]) trusted_qd_rad_s_[j] = qd_[j];
+    prev_q_rad_[j] = q_[j];
   }
   if ((forced_ & ~passive_) != 0) applyPassive(static_cast<JointMask>(passive_ | forced_));
   if (rejoin_pending_) {
@@ -201,8 +212,10 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     cmd.enable = kNoJoints;
     cmd.brake = kAll;
   }
+  if (monitor_ != nullptr && !drives_off) holdUnobservable(cmd);
   for (int j = 0; j < kNumJoints; ++j) {
     if (!inMask(cmd.enable, j)) cmd.tau_Nm[j] = 0.0;  // zero torque where the drive is off, this cycle
+    if (inMask(cmd.enable, j) && !inMask(passive_, j)) last_tau_Nm_[j] = cmd.tau_Nm[j];
   }
   fillRecord(cmd);
   if (recorder_ != nullptr) {
@@ -210,6 +223,41 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     if (hard_events > 0) recorder_->freeze(params_.flight_post_trigger_records);  // a no-op while one is pending
   }
   ++cycle_;
+}
+
+void ControlCycle::holdUnobservable(CycleCommands& cmd) noexcept {
+  const auto held = static_cast<JointMask>(decision_.holding & passive_);
+  if (held == kNoJoints) {
+    held_open_loop_ = kNoJoints;
+    return;
+  }
+  if (params_.holding_model == nullptr) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (inMask(held, j)) cmd.tau_Nm[j] = last_tau_Nm_[j];
+    }
+    return;
+  }
+  const ControlModel& m = *params_.holding_model;
+  gravityTorques(m.chain(), q_, gravity_Nm_);
+  massMatrix(m.chain(), q_, mass_kgm2_);
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (!inMask(held, j)) continue;
+    if (!inMask(held_open_loop_, j)) predicted_qd_rad_s_[j] = trusted_qd_rad_s_[j];  // the hand-over starts
+    // Brake at the torque limit (less gravity's share) until the model says the joint is at rest;
+    // the last cycle's deceleration is cut to what is left, so the prediction ends at zero.
+    const double v = predicted_qd_rad_s_[j];
+    const double limit_Nm = m.model().limits[static_cast<std::size_t>(j)].torque_max_Nm;
+    const double inertia = mass_kgm2_(j, j);
+    double tau = gravity_Nm_[j];
+    if (v != 0.0 && inertia > 0.0 && limit_Nm > std::abs(tau)) {
+      const double a_max = (limit_Nm - std::abs(tau)) / inertia;
+      const double a = std::min(a_max, std::abs(v) / params_.period_s);
+      tau -= std::copysign(a * inertia, v);
+      predicted_qd_rad_s_[j] = std::abs(v) <= a * params_.period_s ? 0.0 : v - std::copysign(a * params_.period_s, v);
+    }
+    cmd.tau_Nm[j] = tau;
+  }
+  held_open_loop_ = held;
 }
 
 void ControlCycle::fillRecord(const CycleCommands& cmd) noexcept {

@@ -100,6 +100,7 @@ void FaultMonitor::reset() noexcept {
   enabled_samples_.fill(0);
   residual_count_.fill(0);
   frozen_count_.fill(0);
+  moving_velocity_.fill(0.0);
   seen_.fill(false);
   have_prev_.fill(false);
   prev_position_.fill(0.0);
@@ -159,6 +160,7 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
     const bool probing = params_.actuator_effectiveness && params_.probe_amplitude_Nm[j] > 0.0 && !passive;
     detectProbe(j, d, in.saturated, probing && have_command, lag, answered, out);
     detectEncoder(j, d, in.qd_ref_rad_s[j], probing, out);
+    if (!have_prev_[k] || d.position_rad != prev_position_[k]) moving_velocity_[k] = d.velocity_rad_s;
     have_prev_[k] = true;
     prev_position_[k] = d.position_rad;
     prev_velocity_[k] = d.velocity_rad_s;
@@ -185,8 +187,38 @@ void FaultMonitor::detectEffectiveness(const MonitorInput& in, MonitorOutput& ou
       continue;
     }
     effectiveness_count_[k] = moved > params_.effectiveness_threshold_Nm[j] ? effectiveness_count_[k] + 1 : 0;
-    if (effectiveness_count_[k] >= params_.effectiveness_cycles) raise(FaultCode::kActuatorIneffective, j, out);
+    if (effectiveness_count_[k] >= params_.effectiveness_cycles) {
+      // The TDE estimate jumps for a dead actuator and for a frozen encoder alike: a frozen
+      // reading says its joint stopped dead, and through the coupled inertia the estimate of a
+      // neighbouring joint jumps too. Tell them apart by the readings: a joint that should move
+      // and whose position has not changed in any sample of d's confirmation is a sensing fault
+      // (unobservable: stop), not joint j's actuator (passive: continue without it).
+      const int frozen = frozenReading(in);
+      if (frozen >= 0) {
+        raise(FaultCode::kEncoderFrozen, frozen, out);
+      } else {
+        raise(FaultCode::kActuatorIneffective, j, out);
+      }
+    }
   }
+}
+
+int FaultMonitor::frozenReading(const MonitorInput& in) const noexcept {
+  if (!params_.encoder_plausibility) return -1;
+  int best = -1;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    // Should it move? Its reference does, or it was moving when its reading last changed (a joint
+    // cannot stop dead in one sample).
+    const bool should_move = std::abs(in.qd_ref_rad_s[i]) > params_.frozen_min_ref_speed_rad_s ||
+                             std::abs(moving_velocity_[k]) > params_.frozen_min_ref_speed_rad_s;
+    if (inMask(in.passive, i) || !should_move) continue;
+    // unchanged_count_ is this joint's run of identical readings up to the last sample (updated
+    // after this detector in update()): +1 for the sample of this cycle.
+    if (unchanged_count_[k] + 1 < params_.effectiveness_cycles) continue;
+    if (best < 0 || unchanged_count_[k] > unchanged_count_[static_cast<std::size_t>(best)]) best = i;
+  }
+  return best;
 }
 
 bool FaultMonitor::detectFreshness(int j, const DriveSample& d, MonitorOutput& out) noexcept {

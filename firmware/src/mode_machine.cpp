@@ -97,10 +97,13 @@ void validate(const ModeParams& p) {
           "a speed in (0, 0.1] rad/s");
   require(p.max_passive >= 0 && p.max_passive <= kNumJoints - 1, "max_passive", p.max_passive,
           "an integer in [0, 5] (at least one joint must stay active)");
+  require(p.brake_hold_s >= 0.0 && p.brake_hold_s <= 0.1, "brake_hold_s", p.brake_hold_s,
+          "a time in [0, 0.1] s (at least the brakes' engage time; UR: within 24 ms)");
 }
 
 ModeMachine::ModeMachine(const ModeParams& params) : params_(params) {
   validate(params_);
+  hold_cycles_ = static_cast<std::uint32_t>(std::ceil(params_.brake_hold_s / params_.period_s - 1e-9));
   reset();
 }
 
@@ -114,6 +117,8 @@ void ModeMachine::reset() noexcept {
   stop_cycles_ = 0;
   stop_duration_s_ = 0.0;
   stop_qd_.setZero();
+  braking_ = kNoJoints;
+  brake_cycles_.fill(0);
 }
 
 JointMask ModeMachine::activeMask() const noexcept { return static_cast<JointMask>(~passive_ & kAllJoints); }
@@ -284,6 +289,19 @@ ModeDecision ModeMachine::onCycle(const FaultEvent* events, int count, const Fea
       d.brake = kAllJoints;
       break;
   }
+  // 3. Brake hand-over: a joint whose actuator works keeps holding until its brake has had
+  // brake_hold_s to bite, then its drive is disabled.
+  for (int j = 0; j < kNumJoints; ++j) {
+    auto& n = brake_cycles_[static_cast<std::size_t>(j)];
+    n = inMask(d.brake, j) ? (inMask(braking_, j) ? std::min(n + 1, hold_cycles_ + 1) : 0) : 0;
+  }
+  braking_ = d.brake;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (inMask(d.brake, j) && !inMask(passive_, j) && brake_cycles_[static_cast<std::size_t>(j)] < hold_cycles_) {
+      d.holding = static_cast<JointMask>(d.holding | bit(j));
+    }
+  }
+  d.enable = static_cast<JointMask>(d.enable | d.holding);
   d.cause = cause_;
   return d;
 }
@@ -307,6 +325,8 @@ bool ModeMachine::operatorReset(JointMask rejoin) noexcept {
   stop_cycles_ = 0;
   stop_duration_s_ = 0.0;
   stop_qd_.setZero();
+  braking_ = kNoJoints;
+  brake_cycles_.fill(0);
   return true;
 }
 

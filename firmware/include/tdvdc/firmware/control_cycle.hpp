@@ -19,6 +19,7 @@
 #include <array>
 
 #include "tdvdc/firmware/reference_source.hpp"
+#include "tdvdc/firmware/control_model.hpp"
 #include "tdvdc/firmware/controller.hpp"
 #include "tdvdc/firmware/fault_monitor.hpp"
 #include "tdvdc/firmware/flight_recorder.hpp"
@@ -32,6 +33,12 @@ struct ControlCycleParams {
   double velocity_filter_hz = 0.0;  // first-order low-pass on measured velocity (0 = off)
   // Records the flight recorder keeps after the fault that froze it (the aftermath).
   std::size_t flight_post_trigger_records = 5000;
+  // The brake hand-over of a joint the controller no longer drives (an unobservable joint in a
+  // safe stop, ModeDecision::holding), open loop since its reading cannot be trusted: from this
+  // model, a deceleration at the joint's torque limit from its last trusted velocity until the
+  // model predicts rest, then gravity at the last measured pose (docs/modes.md, "Brake
+  // hand-over"). Null: the joint holds the last torque commanded to it.
+  const ControlModel* holding_model = nullptr;
 };
 
 // What goes to the drives this cycle.
@@ -137,6 +144,17 @@ class ControlCycle {
   bool rejoin_pending_ = false;
   bool fault_reset_pending_ = false;
   std::uint64_t warnings_ = 0;
+  // Brake hand-over (holdUnobservable): the last torque each joint's drive was commanded while
+  // driven; each joint's velocity at its last sample whose position changed (what a frozen or
+  // silent encoder said last); the model's predicted velocity of a joint held open loop.
+  JointVec last_tau_Nm_ = JointVec::Zero();
+  JointVec trusted_qd_rad_s_ = JointVec::Zero();
+  JointVec prev_q_rad_ = JointVec::Zero();
+  JointVec predicted_qd_rad_s_ = JointVec::Zero();
+  JointMask held_open_loop_ = kNoJoints;
+  JointVec gravity_Nm_ = JointVec::Zero();  // workspace
+  JointMat mass_kgm2_ = JointMat::Zero();    // workspace
+  void holdUnobservable(CycleCommands& cmd) noexcept;
   JointVec q_stop_ = JointVec::Zero();
   JointVec qd_stop_ = JointVec::Zero();
   FaultEvent first_fault_;

@@ -151,6 +151,9 @@ class FaultMonitor {
   // d: the TDE estimate's movement over the window, every joint (runs before the per-joint loop).
   void detectEffectiveness(const MonitorInput& in, MonitorOutput& out) noexcept;
   // c: stale feedback and boot timeout; returns whether joint j's sample is new.
+  // The joint (0-based) whose reading has stayed identical through d's confirmation although its
+  // reference moves, the longest such run first; -1 if none (detector e's evidence, shared with d).
+  [[nodiscard]] int frozenReading(const MonitorInput& in) const noexcept;
   bool detectFreshness(int j, const DriveSample& d, MonitorOutput& out) noexcept;
   // a: the drive's fault bit or EMCY / error code.
   void detectDriveReported(int j, const DriveSample& d, bool passive, MonitorOutput& out) noexcept;
@@ -175,6 +178,7 @@ class FaultMonitor {
   static constexpr int kEnabledSaturation = 1 << 30;  // the enable counters stop here (never overflow)
   std::array<int, kNumJoints> enabled_samples_{};  // consecutive fresh samples in operation enabled (b waits)
   std::array<int, kNumJoints> residual_count_{};
+  std::array<double, kNumJoints> moving_velocity_{};  // velocity at the last sample whose position changed
   std::array<int, kNumJoints> frozen_count_{};
   std::array<bool, kNumJoints> seen_{};
   std::array<bool, kNumJoints> have_prev_{};

@@ -100,6 +100,11 @@ struct ModeParams {
   double stopped_speed_rad_s = 0.01;
   // How many passive joints the task can take. One more dead actuator means a safe stop.
   int max_passive = 1;
+  // Brake hand-over (CiA 402's brake delay): a joint whose brake is requested stays enabled and
+  // holding for this long, the time its spring-applied brake needs to bite, and is disabled only
+  // then. Otherwise the arm is unheld between the request and the bite. Must cover the brakes'
+  // engage time (UR: braking starts within 24 ms); 0 disables at once. In [0, 0.1] s.
+  double brake_hold_s = 0.024;
   std::array<ActuatorFaultPolicy, kNumJoints> on_actuator_fault{};  // all kContinueIfFeasible
 };
 
@@ -117,6 +122,9 @@ struct ModeDecision {
   // joints (nothing else can stop them), in kLatched every joint. Passive joints of
   // kUnderactuated stay free (the underactuated mode needs them to move).
   JointMask brake = kNoJoints;
+  // Joints braking AND still enabled to hold until their brake bites (brake_hold_s after it was
+  // requested); a subset of both enable and brake. Passive joints (no working actuator) never hold.
+  JointMask holding = kNoJoints;
   bool safe_stop_started = false;  // the stop begins this cycle: capture q, qd for the ramp
   FaultCode cause = FaultCode::kNone;  // the code that caused the last transition (kNone: reset)
 };
@@ -192,6 +200,11 @@ class ModeMachine {
   FaultCode cause_ = FaultCode::kNone;
   int cause_joint_ = -1;  // 0-based (FaultEvent::joint), -1 for none
   std::uint64_t stop_cycles_ = 0;
+  // Brake hand-over: the joints whose brake was requested in the last decision, and for how many
+  // cycles each has been requested.
+  JointMask braking_ = kNoJoints;
+  std::array<std::uint32_t, kNumJoints> brake_cycles_{};
+  std::uint32_t hold_cycles_ = 0;  // ceil(brake_hold_s / period_s)
   double stop_duration_s_ = 0.0;
   JointVec stop_qd_ = JointVec::Zero();
 };
