@@ -144,6 +144,52 @@ TEST(CyclictestParse, ThreadColumnsAreSummed) {
   EXPECT_EQ(s->max_us, 17.0);
 }
 
+// The bench pools short windows (docs/benchmarks.md, "Wake-up latency"): the percentiles of the
+// summed histograms are those of all the windows' samples together, not a mean of the windows'.
+TEST(CyclictestParse, PooledWindowsAreTheirSamplesTogether) {
+  std::string error;
+  const auto a = parseCyclictestOutput(kRun2000, &error);
+  ASSERT_TRUE(a) << error;
+  // A second, slower window: 2000 wake-ups, 1000 at 10 us, 980 at 20 us, 20 at 30 us, max 30.
+  const std::string slow =
+      "# Histogram\n000010 001000\n000020 000980\n000030 000020\n"
+      "# Total: 000002000\n# Max Latencies: 00030\n# Histogram Overflows: 00000\n";
+  const auto b = parseCyclictestOutput(slow, &error);
+  ASSERT_TRUE(b) << error;
+  LatencyHistogram pooled;
+  addHistogram(pooled, *a);
+  addHistogram(pooled, *b);
+  EXPECT_EQ(pooled.samples(), 4000);
+  EXPECT_EQ(pooled.overflows, 3);
+  EXPECT_EQ(pooled.max_us, 59);
+  const auto s = latencyFromHistogram(pooled, &error);
+  ASSERT_TRUE(s) << error;
+
+  const long counts[] = {0, 0, 0, 432, 1190, 253, 27, 9, 16, 11, 13, 11, 9, 6, 4, 4, 2, 2, 1, 1,
+                         0, 1, 1, 0, 1,   1,   0,  0, 0, 1,  0,  0,  0, 0, 1, 0, 0, 0, 0, 0};
+  std::vector<double> us;
+  for (long bin = 0; bin < 40; ++bin) us.insert(us.end(), static_cast<std::size_t>(counts[bin]), static_cast<double>(bin));
+  us.insert(us.end(), {45.0, 50.0, 59.0});
+  us.insert(us.end(), 1000, 10.0);
+  us.insert(us.end(), 980, 20.0);
+  us.insert(us.end(), 20, 30.0);
+  const LatencyStats raw = latencyFromSamples(us);
+  EXPECT_EQ(s->samples, raw.samples);
+  EXPECT_EQ(s->p50_us, raw.p50_us);
+  EXPECT_EQ(s->p99_us, raw.p99_us);
+  EXPECT_EQ(s->max_us, raw.max_us);
+  // Rank 2000 of 4000: 1938 at <= 9 us, 2951 at <= 10 us; rank 3960: 2991 at <= 19 us, 3971 at <= 20 us.
+  EXPECT_EQ(s->p50_us, 10.0);
+  EXPECT_EQ(s->p99_us, 20.0);
+  // Neither window's p99 (14 and 20 us), nor their mean: the pooled samples'.
+}
+
+TEST(CyclictestParse, EmptyHistogramHasNoPercentiles) {
+  std::string error;
+  EXPECT_FALSE(latencyFromHistogram(LatencyHistogram{}, &error));
+  EXPECT_NE(error.find("empty"), std::string::npos) << error;
+}
+
 TEST(LatencyFromSamples, NearestRank) {
   std::vector<double> v;
   for (int k = 100; k >= 1; --k) v.push_back(k);  // unsorted on purpose

@@ -7,7 +7,8 @@
 //   control step: one TD-VDC step with the Cartesian task and IK, fully and underactuated.
 //   wake-up latency: cyclictest at the loop's period and priority (what the OS gives), and our own
 //          loop (`tdvdc run`'s executive, RtCycle and simulated drives) at the same period and
-//          priority, for the same duration, /dev/cpu_dma_latency held at 0 like cyclictest does.
+//          priority, /dev/cpu_dma_latency held at 0 like cyclictest does, alternating in short
+//          windows so that the machine's drift does not set their ratio; pooled and per window.
 //   real-time cycle: read .. telemetry publish, excluding the plant, 10^6 cycles back to back.
 //   telemetry: records dropped by `tdvdc run`'s loop at 10 kHz with the logger writing to disk.
 #include <pthread.h>
@@ -226,7 +227,13 @@ struct OursLatency {
   std::string note;  // scheduling / PM QoS caveats
 };
 
-OursLatency measureOurWakeups(const config::RunConfig& run, double seconds, int period_us, int priority, bool watchdog) {
+// One window of our loop: the raw samples (for pooling) and the caveats.
+struct OursWindow {
+  std::vector<double> us;
+  std::string note;
+};
+
+OursWindow measureOurWakeups(const config::RunConfig& run, double seconds, int period_us, int priority, bool watchdog) {
   config::RunConfig c = run;
   c.scenario.firmware.rt.enforce = false;
   c.scenario.firmware.rt.fifo_priority = priority;
@@ -241,14 +248,12 @@ OursLatency measureOurWakeups(const config::RunConfig& run, double seconds, int 
   ro.print_setup = false;
   ro.watchdog = watchdog;
   const app::RtRunSummary s = app::runRealtime(c, ro);
-  OursLatency out;
+  OursWindow out;
   if (s.rt_setup.find("FAILED  SCHED_FIFO") != std::string::npos) out.note += "SCHED_FIFO refused; ";
   if (s.cpu_dma_latency != "held at 0 us") out.note += "cpu_dma_latency: " + s.cpu_dma_latency + "; ";
   if (s.watchdog_tripped) out.note += "the watchdog tripped (a stall longer than its timeout); ";
-  std::vector<double> us;
-  us.reserve(s.wakeup_samples_ns.size());
-  for (const std::int64_t ns : s.wakeup_samples_ns) us.push_back(std::floor(static_cast<double>(ns) * 1e-3));
-  out.stats = bench::latencyFromSamples(std::move(us));
+  out.us.reserve(s.wakeup_samples_ns.size());
+  for (const std::int64_t ns : s.wakeup_samples_ns) out.us.push_back(std::floor(static_cast<double>(ns) * 1e-3));
   return out;
 }
 
@@ -283,7 +288,8 @@ struct BenchArgs {
   fw::RobotModel plant_model;
   config::Scenario scenario;
   int cycles = 0;
-  double cyclictest_seconds = 0.0;
+  double cyclictest_seconds = 0.0;  // per side, over all windows
+  int wakeup_windows = 0;
   config::RunConfig run_config;
   std::uint64_t rt_cycles = 0;
   double telemetry_seconds = 0.0;
@@ -295,7 +301,7 @@ struct BenchArgs {
 BenchArgs parseArgs(int argc, char** argv) {
   const app::Options opt(std::vector<std::string>(argv + 1, argv + argc),
                          {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles", "--cyclictest-seconds",
-                          "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir"},
+                          "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir", "--wakeup-windows"},
                          {"--json", "--no-cyclictest"});
   BenchArgs args;
   args.json = opt.has("--json");
@@ -306,6 +312,20 @@ BenchArgs parseArgs(int argc, char** argv) {
   args.scenario = config::loadScenario(opt.get("--scenario", args.data + "/scenarios/paper_ur10_j5.yaml"));
   args.cycles = static_cast<int>(opt.getDouble("--cycles", 20000, 1000, 1e7));
   args.cyclictest_seconds = opt.getDouble("--cyclictest-seconds", 10.0, 0.01, 3600);
+  const double windows = opt.getDouble("--wakeup-windows", 10, 1, 1000);
+  if (windows != std::floor(windows)) {
+    throw app::UsageError("option --wakeup-windows = " + opt.get("--wakeup-windows", "") + ": expected a whole number");
+  }
+  args.wakeup_windows = static_cast<int>(windows);
+  // At least 100 wake-ups per window, so that a window's p99 is a sample and not its max.
+  if (args.cyclictest_seconds / args.wakeup_windows * 1e6 / kLoopPeriod_us < 100.0) {
+    char b[200];
+    std::snprintf(b, sizeof b,
+                  "options --cyclictest-seconds %g / --wakeup-windows %d: a window must hold at least 100 wake-ups of %d us"
+                  " (>= %g s)",
+                  args.cyclictest_seconds, args.wakeup_windows, kLoopPeriod_us, 100 * kLoopPeriod_us * 1e-6);
+    throw app::UsageError(b);
+  }
   args.run_config = config::loadRunConfig(opt.get("--run", args.data + "/runs/paper_ur10_j5_rt.yaml"));
   args.rt_cycles = static_cast<std::uint64_t>(opt.getDouble("--rt-cycles", 1e6, 1000, 1e8));
   args.telemetry_seconds = opt.getDouble("--telemetry-seconds", 60.0, 0.0, 3600);
@@ -455,27 +475,90 @@ CycleBench benchRtCycle(const BenchArgs& args) {
   return cyc;
 }
 
-struct WakeupResult {
-  std::optional<bench::LatencyStats> cyclictest;  // empty: skipped or failed
-  OursLatency ours, ours_without_watchdog;
-  bool have_ratio = false;
-  double ratio = 0.0;  // p99 ours / cyclictest
+// One window of the wake-up comparison: each side's figures over that window alone.
+struct WakeupWindow {
+  std::optional<bench::LatencyStats> cyclictest, ours, ours_without_watchdog;
+  bool cyclictest_first = true;  // the order within the window (it alternates)
+  [[nodiscard]] std::optional<double> p99Ratio() const {
+    if (!cyclictest || !ours || !(cyclictest->p99_us > 0.0)) return std::nullopt;
+    return ours->p99_us / cyclictest->p99_us;
+  }
 };
 
-// Wake-up latency: what the OS gives a SCHED_FIFO thread at the loop's period (cyclictest),
-// and our loop at the same period, priority and duration, one after the other.
+struct WakeupResult {
+  double window_s = 0.0;
+  std::vector<WakeupWindow> windows;
+  // Pooled over the windows (all samples together); cyclictest empty: skipped or failed.
+  std::optional<bench::LatencyStats> cyclictest;
+  OursLatency ours, ours_without_watchdog;
+  bool have_ratio = false;
+  double ratio = 0.0;                // p99 ours / cyclictest, of the pooled figures
+  std::vector<double> window_ratios;  // the per-window p99 ratios that exist, in window order
+};
+
+// Wake-up latency: what the OS gives a SCHED_FIFO thread at the loop's period (cyclictest), and
+// our loop at the same period and priority, with and without its watchdog thread. They take turns
+// in short windows (cyclictest, ours, ours without watchdog; the reverse order in every other
+// window), so that a slow drift of the machine's load, which moves two long windows' p99s apart by
+// 10-15 %, falls on both sides alike; the figures are pooled over the windows.
 WakeupResult benchWakeups(const BenchArgs& args) {
   WakeupResult w;
-  std::string cyclictest_error;
-  if (args.run_cyclictest) {
-    w.cyclictest = bench::runCyclictest(args.cyclictest_seconds, kLoopPeriod_us, kLoopPriority, &cyclictest_error);
-    if (!w.cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency: %s\n", cyclictest_error.c_str());
+  w.window_s = args.cyclictest_seconds / args.wakeup_windows;
+  bool cyclictest_ok = args.run_cyclictest;
+  bench::LatencyHistogram cyclictest_pooled;
+  std::vector<double> ours_pooled, without_watchdog_pooled;
+  std::string ours_notes, without_watchdog_notes;
+  auto addNote = [](std::string& notes, const std::string& note) {
+    if (!note.empty() && notes.find(note) == std::string::npos) notes += note;
+  };
+  for (int i = 0; i < args.wakeup_windows; ++i) {
+    WakeupWindow win;
+    win.cyclictest_first = i % 2 == 0;
+    auto cyclictest = [&] {
+      if (!cyclictest_ok) return;
+      std::string error;
+      const std::optional<bench::LatencyHistogram> h =
+          bench::runCyclictestHistogram(w.window_s, kLoopPeriod_us, kLoopPriority, &error);
+      if (!h) {  // missing, refused, cut short: no pooled figure either
+        std::fprintf(stderr, "tdvdc-bench: wake-up latency, window %d: %s\n", i + 1, error.c_str());
+        cyclictest_ok = false;
+        return;
+      }
+      win.cyclictest = bench::latencyFromHistogram(*h, &error);
+      if (!win.cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency, window %d: %s\n", i + 1, error.c_str());
+      bench::addHistogram(cyclictest_pooled, *h);
+    };
+    auto ours = [&](bool watchdog) {
+      OursWindow o = measureOurWakeups(args.run_config, w.window_s, kLoopPeriod_us, kLoopPriority, watchdog);
+      (watchdog ? win.ours : win.ours_without_watchdog) = bench::latencyFromSamples(o.us);
+      std::vector<double>& pooled = watchdog ? ours_pooled : without_watchdog_pooled;
+      pooled.insert(pooled.end(), o.us.begin(), o.us.end());
+      addNote(watchdog ? ours_notes : without_watchdog_notes, o.note);
+    };
+    if (win.cyclictest_first) {
+      cyclictest();
+      ours(true);
+      // The same loop without its watchdog thread (which wakes every period one priority above):
+      // tells the watchdog's share apart from the VM's noise.
+      ours(false);
+    } else {
+      ours(false);
+      ours(true);
+      cyclictest();
+    }
+    if (const std::optional<double> r = win.p99Ratio()) w.window_ratios.push_back(*r);
+    w.windows.push_back(win);
   }
-  w.ours = measureOurWakeups(args.run_config, args.cyclictest_seconds, kLoopPeriod_us, kLoopPriority, true);
+  if (cyclictest_ok) {
+    std::string error;
+    w.cyclictest = bench::latencyFromHistogram(cyclictest_pooled, &error);
+    if (!w.cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency, pooled: %s\n", error.c_str());
+  }
+  w.ours.stats = bench::latencyFromSamples(std::move(ours_pooled));
+  w.ours.note = ours_notes;
+  w.ours_without_watchdog.stats = bench::latencyFromSamples(std::move(without_watchdog_pooled));
+  w.ours_without_watchdog.note = without_watchdog_notes;
   if (!w.ours.note.empty()) std::fprintf(stderr, "tdvdc-bench: our wake-up latency: %s\n", w.ours.note.c_str());
-  // The same loop without its watchdog thread (which wakes every period one priority above):
-  // tells the watchdog's share apart from the VM's noise.
-  w.ours_without_watchdog = measureOurWakeups(args.run_config, args.cyclictest_seconds, kLoopPeriod_us, kLoopPriority, false);
   w.have_ratio = w.cyclictest && w.ours.stats && w.cyclictest->p99_us > 0.0;
   w.ratio = w.have_ratio ? w.ours.stats->p99_us / w.cyclictest->p99_us : 0.0;
   return w;
@@ -557,6 +640,28 @@ struct BenchResults {
   std::optional<app::RtRunSummary> telemetry;
 };
 
+// The windows of the wake-up comparison: their count and length, the spread of the per-window
+// p99 ratios, and each window's figures.
+app::Json jsonWindows(const WakeupResult& w) {
+  using app::jsonNumber;
+  app::Json per_window = app::Json::array();
+  for (const WakeupWindow& win : w.windows) {
+    const std::optional<double> r = win.p99Ratio();
+    per_window.push_back({{"cyclictest_first", win.cyclictest_first},
+                          {"cyclictest", json(win.cyclictest)},
+                          {"ours", json(win.ours)},
+                          {"ours_without_watchdog", json(win.ours_without_watchdog)},
+                          {"p99_ratio", r ? jsonNumber(*r) : app::Json(nullptr)}});
+  }
+  const bool any = !w.window_ratios.empty();
+  return {{"count", w.windows.size()},
+          {"seconds", jsonNumber(w.window_s)},
+          {"p99_ratio_median", any ? jsonNumber(median(w.window_ratios)) : app::Json(nullptr)},
+          {"p99_ratio_min", any ? jsonNumber(*std::min_element(w.window_ratios.begin(), w.window_ratios.end())) : app::Json(nullptr)},
+          {"p99_ratio_max", any ? jsonNumber(*std::max_element(w.window_ratios.begin(), w.window_ratios.end())) : app::Json(nullptr)},
+          {"per_window", per_window}};
+}
+
 // --json: every figure on one line.
 void printJson(const BenchResults& r) {
   using app::jsonNumber;
@@ -575,6 +680,7 @@ void printJson(const BenchResults& r) {
         {"cyclictest", json(r.wakeup.cyclictest)},
         {"ours_without_watchdog", json(r.wakeup.ours_without_watchdog.stats)}}},
       {"wakeup_p99_ratio", r.wakeup.have_ratio ? jsonNumber(r.wakeup.ratio) : app::Json(nullptr)},
+      {"wakeup_windows", jsonWindows(r.wakeup)},
       {"telemetry_dropped", r.telemetry ? app::Json(r.telemetry->telemetry_dropped) : app::Json(nullptr)},
       {"tdvdc_step_us",
        {{"fully_actuated", jsonNumber(median(r.step.steps.ctl_full_us))},
@@ -591,8 +697,29 @@ void printJson(const BenchResults& r) {
 // Text: the groups measured last (wake-up latency, telemetry), the others printed as they went.
 void printWakeupAndTelemetryText(const BenchArgs& args, const BenchResults& r) {
   const WakeupResult& w = r.wakeup;
+  auto cell = [](const std::optional<bench::LatencyStats>& s) {
+    char b[48];
+    if (s) {
+      std::snprintf(b, sizeof b, "%4.0f %4.0f %6.0f", s->p50_us, s->p99_us, s->max_us);
+    } else {
+      std::snprintf(b, sizeof b, "%16s", "-");
+    }
+    return std::string(b);
+  };
+  std::printf("wake-up latency [us], SCHED_FIFO %d, period %d us, %zu windows of %.2f s taking turns (cyclictest,"
+              " ours, ours without watchdog; reversed every other window):\n",
+              kLoopPriority, kLoopPeriod_us, w.windows.size(), w.window_s);
+  std::printf("  window   cyclictest p50 p99 max    ours p50 p99 max    w/o watchdog p50 p99 max   p99 ours/cyclictest\n");
+  for (std::size_t i = 0; i < w.windows.size(); ++i) {
+    const WakeupWindow& win = w.windows[i];
+    const std::optional<double> ratio = win.p99Ratio();
+    char rb[16] = "-";
+    if (ratio) std::snprintf(rb, sizeof rb, "%.2f", *ratio);
+    std::printf("  %6zu   %s    %s    %s   %s\n", i + 1, cell(win.cyclictest).c_str(), cell(win.ours).c_str(),
+                cell(win.ours_without_watchdog).c_str(), rb);
+  }
   if (w.cyclictest) {
-    std::printf("wake-up latency [us], cyclictest, SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f p99 %.0f"
+    std::printf("wake-up latency [us], cyclictest, SCHED_FIFO %d, period %d us, %ld wake-ups (pooled): p50 %.0f p99 %.0f"
                 " max %.0f\n",
                 kLoopPriority, kLoopPeriod_us, w.cyclictest->samples, w.cyclictest->p50_us, w.cyclictest->p99_us,
                 w.cyclictest->max_us);
@@ -600,17 +727,22 @@ void printWakeupAndTelemetryText(const BenchArgs& args, const BenchResults& r) {
     std::printf("wake-up latency, cyclictest: skipped (--no-cyclictest)\n");
   }
   if (w.ours.stats) {
-    std::printf("wake-up latency [us], ours (tdvdc run loop), SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f"
+    std::printf("wake-up latency [us], ours (tdvdc run loop), SCHED_FIFO %d, period %d us, %ld wake-ups (pooled): p50 %.0f"
                 " p99 %.0f max %.0f\n",
                 kLoopPriority, kLoopPeriod_us, w.ours.stats->samples, w.ours.stats->p50_us, w.ours.stats->p99_us,
                 w.ours.stats->max_us);
   }
   if (w.ours_without_watchdog.stats) {
     const bench::LatencyStats& s = *w.ours_without_watchdog.stats;
-    std::printf("wake-up latency [us], ours without its watchdog thread, %ld wake-ups: p50 %.0f p99 %.0f max %.0f\n",
+    std::printf("wake-up latency [us], ours without its watchdog thread, %ld wake-ups (pooled): p50 %.0f p99 %.0f max %.0f\n",
                 s.samples, s.p50_us, s.p99_us, s.max_us);
   }
-  if (w.have_ratio) std::printf("  ratio of p99s: ours / cyclictest = %.2f\n", w.ratio);
+  if (w.have_ratio) std::printf("  ratio of pooled p99s: ours / cyclictest = %.2f\n", w.ratio);
+  if (!w.window_ratios.empty()) {
+    std::printf("  per-window p99 ratios: median %.2f, min %.2f, max %.2f over %zu windows\n", median(w.window_ratios),
+                *std::min_element(w.window_ratios.begin(), w.window_ratios.end()),
+                *std::max_element(w.window_ratios.begin(), w.window_ratios.end()), w.window_ratios.size());
+  }
   if (const auto& tele = r.telemetry) {
     std::printf("telemetry over %.0f s at %.0f Hz, logger writing CSV + tdlog: pushed %llu, dropped %llu, written %llu"
                 " (%.0f MB), %llu overruns\n",
@@ -642,7 +774,8 @@ int main(int argc, char** argv) {
       printWakeupAndTelemetryText(args, r);
     }
     if (r.wakeup.have_ratio && args.json) {
-      std::fprintf(stderr, "tdvdc-bench: wake-up p99 ours / cyclictest = %.2f\n", r.wakeup.ratio);
+      std::fprintf(stderr, "tdvdc-bench: wake-up p99 ours / cyclictest = %.2f (pooled over %zu windows of %.2f s)\n",
+                   r.wakeup.ratio, r.wakeup.windows.size(), r.wakeup.window_s);
     }
     // Asked for and not measured is a failure (the other figures are printed all the same).
     return args.run_cyclictest && !r.wakeup.cyclictest ? 1 : 0;

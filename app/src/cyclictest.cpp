@@ -56,9 +56,25 @@ LatencyStats latencyFromSamples(std::vector<double> us) {
   return s;
 }
 
-std::optional<LatencyStats> parseCyclictestHistogram(const std::string& output, std::string* error) {
-  std::vector<std::pair<long, long>> bins;  // (latency_us, count summed over threads)
-  long overflows = 0, max_us = -1, total = -1;
+long LatencyHistogram::samples() const {
+  long n = overflows;
+  for (const long c : count_by_us) n += c;
+  return n;
+}
+
+void addHistogram(LatencyHistogram& into, const LatencyHistogram& h) {
+  if (into.count_by_us.size() < h.count_by_us.size()) into.count_by_us.resize(h.count_by_us.size(), 0);
+  for (std::size_t k = 0; k < h.count_by_us.size(); ++k) into.count_by_us[k] += h.count_by_us[k];
+  into.overflows += h.overflows;
+  into.max_us = std::max(into.max_us, h.max_us);
+}
+
+std::optional<LatencyHistogram> parseCyclictestOutput(const std::string& output, std::string* error) {
+  // Far beyond any -h range we pass: a bin above it is not cyclictest's histogram.
+  constexpr long kMaxBin_us = 1000000;
+  LatencyHistogram h;
+  long total = -1;
+  bool any_bin = false;
   std::istringstream in(output);
   std::string line;
   while (std::getline(in, line)) {
@@ -67,56 +83,71 @@ std::optional<LatencyStats> parseCyclictestHistogram(const std::string& output, 
       total = 0;
       for (long c : numbersAfter(line, std::strlen("# Total:"))) total += c;
     } else if (startsWith(line, "# Histogram Overflows:")) {
-      for (long c : numbersAfter(line, std::strlen("# Histogram Overflows:"))) overflows += c;
+      for (long c : numbersAfter(line, std::strlen("# Histogram Overflows:"))) h.overflows += c;
     } else if (startsWith(line, "# Max Latencies:")) {
-      for (long m : numbersAfter(line, std::strlen("# Max Latencies:"))) max_us = std::max(max_us, m);
+      for (long m : numbersAfter(line, std::strlen("# Max Latencies:"))) h.max_us = std::max(h.max_us, m);
     } else if (!line.empty() && std::isdigit(static_cast<unsigned char>(line[0])) != 0) {
       const std::vector<long> v = numbersAfter(line, 0);
-      if (v.size() < 2) continue;
+      if (v.size() < 2 || v[0] < 0 || v[0] > kMaxBin_us) continue;
       long count = 0;
       for (std::size_t k = 1; k < v.size(); ++k) count += v[k];
-      bins.emplace_back(v[0], count);
+      const auto bin = static_cast<std::size_t>(v[0]);
+      if (h.count_by_us.size() <= bin) h.count_by_us.resize(bin + 1, 0);
+      h.count_by_us[bin] += count;
+      any_bin = true;
     }
   }
-  if (bins.empty() || max_us < 0) {
+  if (!any_bin || h.max_us < 0) {
     setError(error, "no latency histogram in cyclictest's output:\n" + tail(output));
     return std::nullopt;
   }
-  std::sort(bins.begin(), bins.end());
-  long in_range = 0;
-  for (const auto& b : bins) in_range += b.second;
+  const long in_range = h.samples() - h.overflows;
   if (total >= 0 && total != in_range) {  // cut-off output
     setError(error, "cyclictest's histogram holds " + std::to_string(in_range) + " samples, its total says " +
                         std::to_string(total) + ":\n" + tail(output));
     return std::nullopt;
   }
+  return h;
+}
+
+std::optional<LatencyStats> latencyFromHistogram(const LatencyHistogram& h, std::string* error) {
   LatencyStats s;
-  s.samples = in_range + overflows;  // "# Total:" leaves the overflows out
+  s.samples = h.samples();  // "# Total:" leaves the overflows out; they are samples all the same
   if (s.samples == 0) {
-    setError(error, "cyclictest's histogram is empty:\n" + tail(output));
+    setError(error, "cyclictest's histogram is empty");
     return std::nullopt;
   }
   auto at_rank = [&](long rank, const char* name, double& out) {
     long cum = 0;
-    for (const auto& b : bins) {
-      cum += b.second;
+    for (std::size_t k = 0; k < h.count_by_us.size(); ++k) {
+      cum += h.count_by_us[k];
       if (cum >= rank) {
-        out = static_cast<double>(b.first);
+        out = static_cast<double>(k);
         return true;
       }
     }
     setError(error, std::string("cyclictest ") + name + " lies beyond its histogram range (" +
-                        std::to_string(overflows) + " of " + std::to_string(s.samples) +
-                        " samples overflowed; max " + std::to_string(max_us) + " us)");
+                        std::to_string(h.overflows) + " of " + std::to_string(s.samples) +
+                        " samples overflowed; max " + std::to_string(h.max_us) + " us)");
     return false;
   };
   if (!at_rank(nearestRank(s.samples, 50, 100), "p50", s.p50_us)) return std::nullopt;
   if (!at_rank(nearestRank(s.samples, 99, 100), "p99", s.p99_us)) return std::nullopt;
-  s.max_us = static_cast<double>(max_us);
+  s.max_us = static_cast<double>(h.max_us);
   return s;
 }
 
-std::optional<LatencyStats> runCyclictest(double seconds, int interval_us, int priority, std::string* error) {
+std::optional<LatencyStats> parseCyclictestHistogram(const std::string& output, std::string* error) {
+  const std::optional<LatencyHistogram> h = parseCyclictestOutput(output, error);
+  if (!h) return std::nullopt;
+  std::string stats_error;
+  std::optional<LatencyStats> s = latencyFromHistogram(*h, &stats_error);
+  if (!s) setError(error, stats_error + (h->samples() == 0 ? ":\n" + tail(output) : ""));
+  return s;
+}
+
+std::optional<LatencyHistogram> runCyclictestHistogram(double seconds, int interval_us, int priority,
+                                                       std::string* error) {
   if (!(seconds > 0.0) || interval_us <= 0 || priority < 1 || priority > 99) {
     setError(error, "cyclictest: bad arguments (seconds > 0, interval_us > 0, priority 1..99)");
     return std::nullopt;
@@ -179,17 +210,26 @@ std::optional<LatencyStats> runCyclictest(double seconds, int interval_us, int p
     return std::nullopt;
   }
   std::string parse_error;
-  std::optional<LatencyStats> s = parseCyclictestHistogram(output, &parse_error);
-  if (!s) {
+  std::optional<LatencyHistogram> h = parseCyclictestOutput(output, &parse_error);
+  if (!h) {
     setError(error, "`" + command + "`: " + parse_error);
     return std::nullopt;
   }
   // A short count would mean cyclictest stopped early (it exits 0 on some failures, e.g. a bad option).
-  if (s->samples != loops) {
-    setError(error, "`" + command + "` reported " + std::to_string(s->samples) + " samples, expected " +
+  if (h->samples() != loops) {
+    setError(error, "`" + command + "` reported " + std::to_string(h->samples()) + " samples, expected " +
                         std::to_string(loops) + ":\n" + tail(output));
     return std::nullopt;
   }
+  return h;
+}
+
+std::optional<LatencyStats> runCyclictest(double seconds, int interval_us, int priority, std::string* error) {
+  const std::optional<LatencyHistogram> h = runCyclictestHistogram(seconds, interval_us, priority, error);
+  if (!h) return std::nullopt;
+  std::string stats_error;
+  std::optional<LatencyStats> s = latencyFromHistogram(*h, &stats_error);
+  if (!s) setError(error, stats_error);
   return s;
 }
 
