@@ -127,3 +127,26 @@ add_subdirectory(hil)
 tdvdc_test(test_bus_budget test_bus_budget.cpp)
 add_executable(bus_budget_table bus_budget_table.cpp)
 target_link_libraries(bus_budget_table PRIVATE hal tdvdc_warnings)
+
+# The systemd units of toolchain/ (docs/deployment.md, "Running as a service"): `systemd-analyze
+# verify` without a single message, and tdvdc.service's own command line run with the built tdvdc on
+# the box's example run file (in-process drives behind the codec, simulated time). Label deploy.
+add_test(NAME deploy_systemd_verify
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_systemd_units.sh ${PROJECT_SOURCE_DIR}/toolchain
+                 $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}/runs/ur10_can_1khz.yaml ${CMAKE_BINARY_DIR}/test-out/deploy)
+set_tests_properties(deploy_systemd_verify PROPERTIES LABELS deploy TIMEOUT 120)
+# What tdvdc.service grants is enough and what it withholds is not needed: a wall-clock SocketCAN
+# run on vcan0 as uid 65534 with no capability and only the unit's LimitRTPRIO / LimitMEMLOCK, its
+# socket families (strace) within the unit's RestrictAddressFamilies (tests/deploy/
+# check_service_sandbox.sh; UML here, ~65 s). Label hil: it needs a vcan, as root in the guest.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  set(_deploy_san_label nosan)  # a sanitized binary cannot run inside User-mode Linux (tests/hil)
+endif()
+add_test(NAME hil_service_sandbox
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hil/run_on_vcan.sh --timeout 240 --
+                 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${PROJECT_SOURCE_DIR}/toolchain/tdvdc.service
+                 ${CMAKE_BINARY_DIR}/test-out/service_sandbox)
+# 1 GiB for the guest: the run locks ~104 MiB, and the drive server runs beside it.
+set_tests_properties(hil_service_sandbox PROPERTIES LABELS "hil;deploy;${_deploy_san_label}" TIMEOUT 280
+                     RESOURCE_LOCK tdvdc_hil_vcan ENVIRONMENT TDVDC_HIL_MEM=1024M)
