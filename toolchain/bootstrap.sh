@@ -14,7 +14,7 @@ packages=(
   rt-tests                          # tdvdc-bench: cyclictest, the wake-up latency reference
   gnuplot-nox                       # the main job's figures (pngcairo)
   user-mode-linux kmod can-utils iproute2  # HIL on vcan under UML when the kernel has no CAN (docs/hil.md)
-  systemd                           # tests/deploy: systemd-analyze verify of toolchain/tdvdc.service
+  systemd strace                    # tests/deploy: systemd-analyze verify of the units; strace in hil_service_sandbox
 )
 
 missing=()
