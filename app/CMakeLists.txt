@@ -53,3 +53,6 @@ endif()
 # The real-time run mode (`tdvdc run`, issue 5): run files, the real-time cycle, the run itself,
 # and the CSV comparison behind the release-vs-debug check (docs/executive.md).
 target_sources(tdvdc_app PRIVATE src/rt_cycle.cpp src/rt_run.cpp src/csv_diff.cpp src/cpu_dma_latency.cpp src/drives_cmd.cpp)
+
+# `tdvdc decode`: candump logs decoded per docs/protocol.md (in the library: tests use it too).
+target_sources(tdvdc_app PRIVATE src/decode_cmd.cpp)

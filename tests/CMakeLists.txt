@@ -127,3 +127,7 @@ add_subdirectory(hil)
 tdvdc_test(test_bus_budget test_bus_budget.cpp)
 add_executable(bus_budget_table bus_budget_table.cpp)
 target_link_libraries(bus_budget_table PRIVATE hal tdvdc_warnings)
+
+# `tdvdc decode`: candump log lines through the CiA 402 codec (docs/protocol.md "Reading a capture").
+tdvdc_test(test_decode_cmd test_decode_cmd.cpp)
+target_link_libraries(test_decode_cmd PRIVATE tdvdc_app)

@@ -11,6 +11,7 @@
 //   run           the controller at wall-clock rate through the executive (or in simulated time)
 //   drives        serve a run file's simulated drives as CiA 402 nodes on its CAN interface
 //   budget        the CAN bus budget of a run file's interfaces
+//   decode        a candump log decoded per docs/protocol.md
 //   csvdiff       compare two telemetry CSVs (release vs debug build)
 //   help          the usage text
 #include <algorithm>
@@ -28,6 +29,7 @@
 #include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
 #include "csv_diff.hpp"
+#include "decode_cmd.hpp"
 #include "demo.hpp"
 #include "drives_cmd.hpp"
 #include "fault_matrix.hpp"
@@ -70,6 +72,9 @@ constexpr const char* kUsage =
     "       serve the run file's six simulated drives as CiA 402 nodes on its CAN interface\n"
     "       (lockstep) until SIGINT / SIGTERM, the master's NMT stop or N SYNCs (docs/socketcan.md)\n"
     "  budget FILE        the CAN bus budget of the run file's interfaces; exit 1 when over 100 %\n"
+    "  decode LOG [--config FILE] [--csv | --json]\n"
+    "       a candump -l / -L log ('-': stdin), each frame decoded per docs/protocol.md in engineering\n"
+    "       units (scaling from the run file's bus section, else the defaults); exit 1 on bad lines\n"
     "  csvdiff A.csv B.csv [--tolerance X] [--all]\n"
     "       per-column max difference of two telemetry CSVs; exit 1 beyond X (default 0)\n"
     "  help               this text\n";
@@ -263,6 +268,18 @@ int run(const std::vector<std::string>& args) {
     } catch (const std::exception& e) {
       throw tdvdc::app::UsageError(e.what());
     }
+  }
+  if (command == "decode") {
+    if (rest.empty() || (rest[0].rfind("--", 0) == 0 && rest[0] != "-")) throw tdvdc::app::UsageError("decode needs a candump log file ('-': stdin)");
+    const tdvdc::app::Options opt(std::vector<std::string>(rest.begin() + 1, rest.end()), {"--config"}, {"--csv", "--json"});
+    if (opt.has("--csv") && opt.has("--json")) throw tdvdc::app::UsageError("decode: --csv or --json, not both");
+    const tdvdc::app::DecodeFormat format = opt.has("--csv")    ? tdvdc::app::DecodeFormat::kCsv
+                                            : opt.has("--json") ? tdvdc::app::DecodeFormat::kJson
+                                                                : tdvdc::app::DecodeFormat::kText;
+    const tdvdc::app::DecodeSetup setup = opt.has("--config")
+                                              ? tdvdc::app::decodeSetupFrom(tdvdc::config::loadRunConfig(opt.get("--config", "")))
+                                              : tdvdc::app::defaultDecodeSetup();
+    return tdvdc::app::runDecode(rest[0], setup, format, stdout, stderr);
   }
   if (command == "csvdiff") {
     if (rest.size() < 2 || rest[0].rfind("--", 0) == 0 || rest[1].rfind("--", 0) == 0) {
