@@ -10,16 +10,23 @@
 //          priority, for the same duration, /dev/cpu_dma_latency held at 0 like cyclictest does.
 //   real-time cycle: read .. telemetry publish, excluding the plant, 10^6 cycles back to back.
 //   telemetry: records dropped by `tdvdc run`'s loop at 10 kHz with the logger writing to disk.
+//   vcan cycle: the SocketCAN master's round trip per cycle over a real vcan against the simulated
+//          drive server, in lockstep (--vcan IFACE; --vcan-only for this group alone, e.g. inside
+//          tests/hil/run_on_vcan.sh); without CAN the key is null and a reason says why.
+#include <net/if.h>
 #include <pthread.h>
+#include <sys/socket.h>
 #include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <atomic>
 #include <thread>
 #include <optional>
 #include <random>
@@ -42,6 +49,8 @@
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
 #include "tdvdc/hal/cia402_codec.hpp"
+#include "tdvdc/hal/socketcan_bus.hpp"
+#include "tdvdc/sim_hal/can_drive_server.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 
 namespace {
@@ -290,13 +299,21 @@ struct BenchArgs {
   bool run_cyclictest = false;
   bool keep_telemetry_dir = false;  // --telemetry-dir given
   std::string telemetry_dir;
+  // vcan_cycle_us (benchVcanCycle): the interface, the run file whose bus and drives it uses,
+  // the cycles; asked = --vcan or --vcan-only given (then a missing number is a failure).
+  std::string vcan = "vcan0";
+  std::string vcan_run;
+  std::uint64_t vcan_cycles = 0;
+  bool vcan_asked = false;
+  bool vcan_only = false;
 };
 
 BenchArgs parseArgs(int argc, char** argv) {
   const app::Options opt(std::vector<std::string>(argv + 1, argv + argc),
                          {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles", "--cyclictest-seconds",
-                          "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir"},
-                         {"--json", "--no-cyclictest"});
+                          "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir",
+                          "--vcan", "--vcan-cycles", "--vcan-run"},
+                         {"--json", "--no-cyclictest", "--vcan-only"});
   BenchArgs args;
   args.json = opt.has("--json");
   args.runs = static_cast<int>(opt.getDouble("--runs", 5, 1, 1000));
@@ -312,6 +329,11 @@ BenchArgs parseArgs(int argc, char** argv) {
   args.run_cyclictest = !opt.has("--no-cyclictest");
   args.keep_telemetry_dir = opt.has("--telemetry-dir");
   if (args.keep_telemetry_dir) args.telemetry_dir = opt.get("--telemetry-dir", "");
+  args.vcan = opt.get("--vcan", args.vcan);
+  args.vcan_run = opt.get("--vcan-run", args.data + "/runs/paper_ur10_j5_vcan.yaml");
+  args.vcan_cycles = static_cast<std::uint64_t>(opt.getDouble("--vcan-cycles", 20000, 10, 1e8));
+  args.vcan_only = opt.has("--vcan-only");
+  args.vcan_asked = args.vcan_only || opt.has("--vcan");
   return args;
 }
 
@@ -546,6 +568,150 @@ Stats benchCodec(const BenchArgs& args) {
   return s;
 }
 
+// ---- vcan_cycle_us: the SocketCAN master's round trip over a real vcan (issue 11) -------------
+
+struct VcanCycleResult {
+  std::optional<Stats> round_trip_us;  // per DriveBus::cycle; empty: not measured (`missing` says why)
+  std::string missing;
+  std::string interface, run;
+  std::uint64_t cycles = 0;
+  double wall_s = 0.0;   // the whole run: controller, round trips, the server's plant steps
+  double start_s = 0.0;  // SocketCanBus::start (NMT reset, boot-ups, first feedback)
+  std::uint64_t partial = 0, bus_error = 0, dropped = 0, late = 0, bad = 0;
+};
+
+// Why this process cannot open a raw CAN socket on `iface`, or "" when it can (cheap: before the
+// simulated drives are built).
+std::string whyNoCan(const std::string& iface) {
+  const int s = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, 1 /* CAN_RAW */);
+  if (s < 0) {
+    const int e = errno;
+    return std::string("socket(PF_CAN, SOCK_RAW, CAN_RAW) failed: ") + std::strerror(e) +
+           (e == EAFNOSUPPORT ? " (this kernel has no CAN)" : "") +
+           "; measure it under tests/hil/run_on_vcan.sh -- build/bin/tdvdc-bench --vcan-only --json";
+  }
+  ::close(s);
+  if (::if_nametoindex(iface.c_str()) == 0) {
+    return "no interface " + iface + " (" + std::strerror(errno) + "); tests/hil/run_on_vcan.sh creates vcan0";
+  }
+  return "";
+}
+
+// `tdvdc run`'s loop (FirmwareLoop with the run file's socketcan bus, the controller, fault
+// monitor, mode machine, flight recorder) against `tdvdc drives`' server (sim::CanDriveServer
+// around the same simulated drives) in a thread, both on `iface`, lockstep, `cycles` cycles back
+// to back in simulated time; each DriveBus::cycle (6 RPDO1 + SYNC out, the server's plant step,
+// 12 TPDOs back) timed on the steady clock. Nothing is checked here: the HIL tests do that.
+VcanCycleResult measureVcanCycles(const config::RunConfig& run_in, const std::string& iface, std::uint64_t cycles) {
+  VcanCycleResult out;
+  out.interface = iface;
+  out.run = run_in.source_path;
+  if (run_in.bus.backend != config::BusBackend::kSocketCan || run_in.bus.interfaces.size() != 1) {
+    throw std::runtime_error("--vcan-run " + run_in.source_path + ": needs bus.backend socketcan with one interface");
+  }
+  out.missing = whyNoCan(iface);
+  if (!out.missing.empty()) return out;
+  config::RunConfig run = run_in;
+  run.bus.interfaces[0].name = iface;
+  const std::unique_ptr<sim::SimulatedDrives> drives = app::makeSimulatedDrives(run.scenario, run.controller, true);
+  sim::CanDriveServerConfig sc;
+  sc.interface = iface;
+  sc.fd = run.bus.interfaces[0].fd;
+  sc.drives = app::cia402DriveConfig(run.bus);
+  sc.heartbeat_period_s = run.bus.drive_heartbeat_s;
+  sim::CanDriveServer server(*drives, sc);  // bound before the master resets the nodes
+  std::atomic<bool> stop{false};
+  std::thread th([&] { (void)server.serve(stop); });
+  struct Join {
+    std::atomic<bool>& stop;
+    std::thread& th;
+    ~Join() {
+      stop = true;
+      th.join();
+    }
+  } join{stop, th};
+  app::LoopOptions lo;  // as RtRun builds it (rt_run.cpp)
+  lo.controller = run.controller;
+  lo.bus = run.bus;
+  lo.horizon_s = run.duration_s;
+  lo.fault_handling = fw::FaultHandling::kMonitor;
+  lo.real_time = true;
+  lo.flight_recorder = true;
+  const auto t0 = Clock::now();
+  app::FirmwareLoop fl(run.scenario, lo);  // starts the bus: boot-up, NMT start, first feedback
+  out.start_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  hal::ControlLoop& loop = fl.loop();
+  std::vector<double> us;
+  us.reserve(cycles);
+  const double T = run.scenario.firmware.period_s;
+  const auto w0 = Clock::now();
+  for (std::uint64_t k = 0; k < cycles; ++k) {
+    loop.read();
+    loop.estimate(static_cast<double>(k) * T, T);
+    loop.control();
+    loop.monitor();
+    const auto c0 = Clock::now();
+    (void)loop.write();
+    us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - c0).count());
+  }
+  out.wall_s = std::chrono::duration<double>(Clock::now() - w0).count();
+  out.cycles = cycles;
+  out.round_trip_us = stats(us);
+  if (const auto* bus = dynamic_cast<const hal::SocketCanBus*>(&fl.bus())) {
+    out.partial = bus->stats().partial_cycles;
+    out.bus_error = bus->stats().bus_error_cycles;
+    out.dropped = bus->counters(0).tx_dropped;
+    out.late = bus->counters(0).rx_late;
+    out.bad = bus->counters(0).bad_frames;
+  }
+  return out;
+}
+
+VcanCycleResult benchVcanCycle(const BenchArgs& args) {
+  VcanCycleResult v;
+  try {
+    v = measureVcanCycles(config::loadRunConfig(args.vcan_run), args.vcan, args.vcan_cycles);
+  } catch (const std::exception& e) {
+    v.round_trip_us.reset();
+    v.missing = e.what();
+  }
+  if (!args.json) {
+    if (v.round_trip_us) {
+      const Stats& s = *v.round_trip_us;
+      std::printf("SocketCAN master over %s, lockstep against the simulated drive server (%s), %llu cycles: round trip "
+                  "[us] median %.0f p99 %.0f max %.0f; wall %.1f s (start %.3f s); %llu partial, %llu bus-error "
+                  "cycles, %llu dropped, %llu late, %llu bad frames\n",
+                  v.interface.c_str(), v.run.c_str(), static_cast<unsigned long long>(v.cycles), s.median, s.p99, s.max,
+                  v.wall_s, v.start_s, static_cast<unsigned long long>(v.partial),
+                  static_cast<unsigned long long>(v.bus_error), static_cast<unsigned long long>(v.dropped),
+                  static_cast<unsigned long long>(v.late), static_cast<unsigned long long>(v.bad));
+    } else {
+      std::printf("SocketCAN round trip over %s: not measured: %s\n", v.interface.c_str(), v.missing.c_str());
+    }
+  }
+  return v;
+}
+
+// {"median", "p99", "max", "cycles", "wall_s", ...}, or null when not measured (the reason is the
+// key vcan_cycle_us_missing).
+app::Json json(const VcanCycleResult& v) {
+  if (!v.round_trip_us) return nullptr;
+  const Stats& s = *v.round_trip_us;
+  return {{"median", app::jsonNumber(s.median)},
+          {"p99", app::jsonNumber(s.p99)},
+          {"max", app::jsonNumber(s.max)},
+          {"cycles", v.cycles},
+          {"wall_s", app::jsonNumber(v.wall_s)},
+          {"start_s", app::jsonNumber(v.start_s)},
+          {"interface", v.interface},
+          {"partial_cycles", v.partial},
+          {"bus_error_cycles", v.bus_error},
+          {"tx_dropped", v.dropped},
+          {"rx_late", v.late},
+          {"bad_frames", v.bad}};
+}
+app::Json jsonMissing(const VcanCycleResult& v) { return v.round_trip_us ? app::Json(nullptr) : app::Json(v.missing); }
+
 struct BenchResults {
   Stats codec;
   ControlStepResult step;
@@ -555,6 +721,7 @@ struct BenchResults {
   CycleBench cycle;
   WakeupResult wakeup;
   std::optional<app::RtRunSummary> telemetry;
+  VcanCycleResult vcan;
 };
 
 // --json: every figure on one line.
@@ -570,6 +737,8 @@ void printJson(const BenchResults& r) {
         {"kdl", jsonNumber(median(r.peers.kdl))}}},
       {"cycle_us", json(r.cycle.excl_plant_us)},
       {"can_codec_us", json(r.codec)},
+      {"vcan_cycle_us", json(r.vcan)},
+      {"vcan_cycle_us_missing", jsonMissing(r.vcan)},
       {"wakeup_latency_us",
        {{"ours", json(r.wakeup.ours.stats)},
         {"cyclictest", json(r.wakeup.cyclictest)},
@@ -622,11 +791,23 @@ void printWakeupAndTelemetryText(const BenchArgs& args, const BenchResults& r) {
   }
 }
 
+// --vcan-only: the vcan group alone (inside User-mode Linux the others would take minutes and
+// measure UML, not the controller). 1 when not measured.
+int vcanOnly(const BenchArgs& args) {
+  const VcanCycleResult v = benchVcanCycle(args);
+  if (args.json) {
+    const app::Json j = {{"vcan_cycle_us", json(v)}, {"vcan_cycle_us_missing", jsonMissing(v)}};
+    std::fputs(app::jsonText(j, -1).c_str(), stdout);
+  }
+  return v.round_trip_us ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
     const BenchArgs args = parseArgs(argc, argv);
+    if (args.vcan_only) return vcanOnly(args);
     BenchResults r;
     r.step = benchControlStep(args);
     r.rtf_median = benchPlant(args);
@@ -636,6 +817,7 @@ int main(int argc, char** argv) {
     r.cycle = benchRtCycle(args);
     r.wakeup = benchWakeups(args);
     r.telemetry = benchTelemetry(args);
+    r.vcan = benchVcanCycle(args);
     if (args.json) {
       printJson(r);
     } else {
@@ -645,7 +827,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "tdvdc-bench: wake-up p99 ours / cyclictest = %.2f\n", r.wakeup.ratio);
     }
     // Asked for and not measured is a failure (the other figures are printed all the same).
-    return args.run_cyclictest && !r.wakeup.cyclictest ? 1 : 0;
+    return (args.run_cyclictest && !r.wakeup.cyclictest) || (args.vcan_asked && !r.vcan.round_trip_us) ? 1 : 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tdvdc-bench: %s\n", e.what());
     return 1;

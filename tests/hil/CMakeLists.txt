@@ -56,3 +56,46 @@ add_test(NAME hil_run_over_vcan
          COMMAND ${TDVDC_HIL_RUN} --timeout 500 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan.sh $<TARGET_FILE:tdvdc>
                  ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan 21000)
 set_tests_properties(hil_run_over_vcan PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 560 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# `tdvdc decode` of a captured run: candump on vcan0 while `tdvdc run` talks to `tdvdc drives`
+# (lockstep), then the decoded TPDO positions / torques must equal the telemetry's q / tau_meas and
+# the RPDO target torques its tau_cmd within the codec's quantisation (tests/hil/check_decode.sh
+# says which columns and why). 2000 cycles: the enable handshake and steady state (~30 s under
+# UML); hil_decode_capture_fault (label long) runs 20100, past joint 5's fault at cycle 20001, so
+# that its EMCY and fault statusword are decoded and matched too (~2-3 min: candump is a third
+# process on UML's one CPU, a context switch per frame).
+add_test(NAME hil_decode_capture
+         COMMAND ${TDVDC_HIL_RUN} --timeout 200 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_decode.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/decode_capture 2000)
+set_tests_properties(hil_decode_capture PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 240 RESOURCE_LOCK tdvdc_hil_vcan)
+add_test(NAME hil_decode_capture_fault
+         COMMAND ${TDVDC_HIL_RUN} --timeout 590 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_decode.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/decode_capture_fault 20100)
+set_tests_properties(hil_decode_capture_fault PROPERTIES LABELS "hil;long;${_hil_san_label}" TIMEOUT 620 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# SocketCanBus::cycle under a seccomp allow-list (sendto, recvmsg, ppoll; clock_gettime only where
+# it is a system call, as under UML) with an allocation counter, the drive server in the parent
+# process (tests/hil/test_socketcan_syscalls.cpp, docs/hil.md).
+add_executable(test_socketcan_syscalls test_socketcan_syscalls.cpp)
+target_include_directories(test_socketcan_syscalls PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(test_socketcan_syscalls PRIVATE tdvdc_config sim_hal hal firmware tdvdc_alloc_counter Threads::Threads GTest::gtest_main tdvdc_warnings)
+target_compile_definitions(test_socketcan_syscalls PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
+add_test(NAME hil_socketcan_syscalls COMMAND ${TDVDC_HIL_RUN} --timeout 100 -- $<TARGET_FILE:test_socketcan_syscalls>)
+set_tests_properties(hil_socketcan_syscalls PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 120 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# vcan_cycle_us of tdvdc-bench --json: the SocketCAN master's round trip in lockstep against the
+# drive server over vcan0, measured inside the runner; checked for presence and sanity only (never
+# a timing bound). docs/benchmarks.md has the numbers.
+if(TARGET tdvdc-bench)
+  add_test(NAME hil_bench_vcan_cycle
+           COMMAND ${TDVDC_HIL_RUN} --timeout 200 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_vcan.sh $<TARGET_FILE:tdvdc-bench> 2000)
+  set_tests_properties(hil_bench_vcan_cycle PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 240 RESOURCE_LOCK tdvdc_hil_vcan)
+endif()
+# ... and without a vcan (an interface that does not exist, on any kernel) the key is null, a reason
+# says why, and asking for it (--vcan-only) fails.
+if(TARGET tdvdc-bench)
+  add_test(NAME hil_bench_vcan_missing_says_why
+           COMMAND sh -c "out=$(\"$0\" --vcan-only --json --vcan vcan9 --vcan-cycles 10); rc=$?; echo \"$out\"; [ $rc -eq 1 ] && echo \"$out\" | grep -q '\"vcan_cycle_us\":null,\"vcan_cycle_us_missing\":\"[^\"]'"
+                   $<TARGET_FILE:tdvdc-bench>)
+  set_tests_properties(hil_bench_vcan_missing_says_why PROPERTIES LABELS hil TIMEOUT 60)
+endif()

@@ -70,8 +70,8 @@ cat "$out/decode.err"
 [ $xrc -eq 0 ] || { echo "$me: FAILED: tdvdc decode exit $xrc"; exit 1; }
 echo "--- tdvdc decode $(basename "$cap") --config $(basename "$run"), the first 40 lines of its text output:"
 "$tdvdc" decode "$cap" --config "$run" 2>/dev/null | head -n 40
-echo "--- the last 12:"
-"$tdvdc" decode "$cap" --config "$run" 2>/dev/null | tail -n 12
+echo "--- the last 12 (decoded on their own):"
+tail -n 12 "$cap" | "$tdvdc" decode - --config "$run" 2>/dev/null | tail -n 12
 
 awk -F, -v n="$n" -v me="$me" '
 function fail(msg) { if (fails < 20) print me ": FAILED: " msg; fails++ }
