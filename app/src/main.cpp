@@ -270,14 +270,16 @@ int run(const std::vector<std::string>& args) {
     }
   }
   if (command == "decode") {
-    if (rest.empty() || (rest[0].rfind("--", 0) == 0 && rest[0] != "-")) throw tdvdc::app::UsageError("decode needs a candump log file ('-': stdin)");
+    if (rest.empty() || rest[0].rfind("--", 0) == 0) throw tdvdc::app::UsageError("decode needs a candump log file ('-': stdin)");
     const tdvdc::app::Options opt(std::vector<std::string>(rest.begin() + 1, rest.end()), {"--config"}, {"--csv", "--json"});
     if (opt.has("--csv") && opt.has("--json")) throw tdvdc::app::UsageError("decode: --csv or --json, not both");
     const tdvdc::app::DecodeFormat format = opt.has("--csv")    ? tdvdc::app::DecodeFormat::kCsv
                                             : opt.has("--json") ? tdvdc::app::DecodeFormat::kJson
                                                                 : tdvdc::app::DecodeFormat::kText;
+    tdvdc::config::RunLoadOptions lo;
+    lo.refuse_over_budget = false;  // only the scaling is read: an over-budget bus still decodes
     const tdvdc::app::DecodeSetup setup = opt.has("--config")
-                                              ? tdvdc::app::decodeSetupFrom(tdvdc::config::loadRunConfig(opt.get("--config", "")))
+                                              ? tdvdc::app::decodeSetupFrom(tdvdc::config::loadRunConfig(opt.get("--config", ""), lo))
                                               : tdvdc::app::defaultDecodeSetup();
     return tdvdc::app::runDecode(rest[0], setup, format, stdout, stderr);
   }
