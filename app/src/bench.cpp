@@ -13,6 +13,7 @@
 //   vcan cycle: the SocketCAN master's round trip per cycle over a real vcan against the simulated
 //          drive server, in lockstep (--vcan IFACE; --vcan-only for this group alone, e.g. inside
 //          tests/hil/run_on_vcan.sh); without CAN the key is null and a reason says why.
+#include <linux/can.h>
 #include <net/if.h>
 #include <pthread.h>
 #include <sys/socket.h>
@@ -583,7 +584,7 @@ struct VcanCycleResult {
 // Why this process cannot open a raw CAN socket on `iface`, or "" when it can (cheap: before the
 // simulated drives are built).
 std::string whyNoCan(const std::string& iface) {
-  const int s = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, 1 /* CAN_RAW */);
+  const int s = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
   if (s < 0) {
     const int e = errno;
     return std::string("socket(PF_CAN, SOCK_RAW, CAN_RAW) failed: ") + std::strerror(e) +

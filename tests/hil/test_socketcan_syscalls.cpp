@@ -161,7 +161,9 @@ sim::Cia402DriveConfig driveConfig() {
     mc.drives[j].node = dcfg.nodes[j];
     mc.drives[j].scaling = dcfg.scaling[j];
   }
-  mc.reply_timeout_s = 0.2;  // UML's round trip has a p99 of several ms (docs/hil.md)
+  // Not a timing test: generous, so that a loaded host (UML's round trip reached 0.34 s once at
+  // load 7, docs/benchmarks.md) cannot turn a cycle into kPartial.
+  mc.reply_timeout_s = 2.0;
   mc.boot_timeout_s = 5.0;
   mc.heartbeat_period_s = kMasterHeartbeat_s;
   auto* bus = new hal::SocketCanBus(mc);  // never freed: the child leaves by exit_group
