@@ -150,3 +150,7 @@ add_test(NAME hil_service_sandbox
 # 1 GiB for the guest: the run locks ~104 MiB, and the drive server runs beside it.
 set_tests_properties(hil_service_sandbox PROPERTIES LABELS "hil;deploy;${_deploy_san_label}" TIMEOUT 280
                      RESOURCE_LOCK tdvdc_hil_vcan ENVIRONMENT TDVDC_HIL_MEM=1024M)
+
+# `tdvdc decode`: candump log lines through the CiA 402 codec (docs/protocol.md "Reading a capture").
+tdvdc_test(test_decode_cmd test_decode_cmd.cpp)
+target_link_libraries(test_decode_cmd PRIVATE tdvdc_app)
