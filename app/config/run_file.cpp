@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "config/yaml_checked.hpp"
+#include "tdvdc/hal/socketcan_bus.hpp"
 
 namespace tdvdc::config {
 
@@ -49,7 +50,8 @@ c4::DriveScaling readScaling(const YamlField& f, c4::DriveScaling s) {
 void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
   BusConfig& bus = c.bus;
   requireKeys(b, {"backend", "codec", "lockstep", "reply_timeout_s", "layout", "bus_time", "warn_load", "heartbeat",
-                    "boot_timeout_s", "interfaces", "scaling", "drives"});
+                    "boot_timeout_s", "tx_drop_fault_cycles", "node_conflict_syncs", "node_conflict_window_syncs",
+                    "interfaces", "scaling", "drives"});
   std::optional<YamlField> backend_f = optionalKey(b, "backend");
   if (backend_f) bus.backend = readChoice(*backend_f, {"sim", "socketcan"}) == "socketcan" ? BusBackend::kSocketCan : BusBackend::kSim;
   std::optional<YamlField> codec_f = optionalKey(b, "codec");
@@ -88,6 +90,16 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
     }
   }
   if (auto f = optionalKey(b, "boot_timeout_s")) bus.boot_timeout_s = readDouble(*f, NumberRange{0.0, 60.0, true, false});
+  // The SocketCAN master's own fault thresholds (docs/socketcan.md, "Faults the master finds").
+  if (auto f = optionalKey(b, "tx_drop_fault_cycles")) bus.tx_drop_fault_cycles = readInt(*f, 1, 1000000);
+  if (auto f = optionalKey(b, "node_conflict_syncs")) bus.node_conflict_syncs = readInt(*f, 1, hal::kMaxNodeConflictSyncs);
+  if (auto f = optionalKey(b, "node_conflict_window_syncs")) {
+    bus.node_conflict_window_syncs = readInt(*f, 1, 1000000);
+    if (bus.node_conflict_window_syncs < bus.node_conflict_syncs) {
+      fail(*f, "got " + writtenValue(f->node) + ", fewer SYNCs than node_conflict_syncs = " + std::to_string(bus.node_conflict_syncs),
+           "an integer in [node_conflict_syncs, 1000000]");
+    }
+  }
 
   // Interfaces.
   std::vector<YamlField> if_fields;

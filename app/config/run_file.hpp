@@ -50,8 +50,11 @@ struct BusConfig {
   double warn_load = hal::budget::kDefaultWarnThreshold;
   double master_heartbeat_s = 0.1;  // the master's heartbeat producer period
   double drive_heartbeat_s = 0.1;   // each drive's heartbeat producer period (0x1017)
-  double heartbeat_timeout_s = 0.3; // consumer timeout (0x1016); kept, not judged yet
+  double heartbeat_timeout_s = 0.3; // consumer timeout (0x1016): the master raises heartbeat_timeout
   double boot_timeout_s = 2.0;
+  int tx_drop_fault_cycles = 3;        // hal::SocketCanConfig's, same meaning and defaults
+  int node_conflict_syncs = 3;
+  int node_conflict_window_syncs = 100;
   // Declared interfaces and the six drives (drives[j] is joint j+1); has_drives false when the
   // section has no drives (allowed for backend sim with codec none only).
   std::vector<BusInterfaceConfig> interfaces;

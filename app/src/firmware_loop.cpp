@@ -49,6 +49,10 @@ hal::SocketCanConfig socketCanConfig(const config::BusConfig& bus, double period
   c.heartbeat_period_s = bus.master_heartbeat_s;
   c.boot_timeout_s = bus.boot_timeout_s;
   c.lockstep = bus.lockstep;
+  c.heartbeat_timeout_s = bus.heartbeat_timeout_s;
+  c.tx_drop_fault_cycles = bus.tx_drop_fault_cycles;
+  c.node_conflict_syncs = bus.node_conflict_syncs;
+  c.node_conflict_window_syncs = bus.node_conflict_window_syncs;
   return c;
 }
 

@@ -99,3 +99,15 @@ if(TARGET tdvdc-bench)
                    $<TARGET_FILE:tdvdc-bench>)
   set_tests_properties(hil_bench_vcan_missing_says_why PROPERTIES LABELS hil TIMEOUT 60)
 endif()
+
+# The faults the SocketCAN master finds itself (takeEvents: error frames, link down, transmit
+# drops, heartbeat consumer, unexpected boot-up, node-ID conflict), each on the joints of its
+# interface or drive, and bad traffic (own sender, cansend, cangen) that never corrupts the
+# published feedback; two vcans, ip link and tc in the guest (docs/socketcan.md, "Faults the
+# master finds", "Bad traffic").
+add_executable(test_socketcan_faults test_socketcan_faults.cpp)
+target_include_directories(test_socketcan_faults PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(test_socketcan_faults PRIVATE tdvdc_config sim_hal hal firmware Threads::Threads GTest::gtest_main tdvdc_warnings)
+target_compile_definitions(test_socketcan_faults PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
+add_test(NAME hil_socketcan_faults COMMAND ${TDVDC_HIL_RUN} --vcan 2 --timeout 240 -- $<TARGET_FILE:test_socketcan_faults>)
+set_tests_properties(hil_socketcan_faults PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 280 RESOURCE_LOCK tdvdc_hil_vcan)

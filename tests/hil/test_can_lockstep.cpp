@@ -257,7 +257,7 @@ TEST_F(CanLockstep, StartNamesTheDrivesThatNeverBootWithinTheBootTimeout) {
   }
 }
 
-TEST_F(CanLockstep, AnInjectedBusOffErrorFrameGivesBusErrorAndASilentDrivePartial) {
+TEST_F(CanLockstep, AnInjectedBusOffErrorFrameRaisesBusOffAndASilentDriveGivesPartial) {
   const fw::RobotModel model = test::cb3Model();
   const sim::Cia402DriveConfig dcfg = driveConfig();
   sim::SimOptions o = sim::SimOptions::ideal();
@@ -292,9 +292,18 @@ TEST_F(CanLockstep, AnInjectedBusOffErrorFrameGivesBusErrorAndASilentDrivePartia
   err.can_id = CAN_ERR_FLAG | CAN_ERR_BUSOFF;
   err.len = CAN_ERR_DLC;
   ASSERT_EQ(::write(inj.get(), &err, sizeof err), static_cast<ssize_t>(sizeof err));
-  EXPECT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kBusError);
+  // Bus-off is the interface's fault event (bus_off on its six joints), not kBusError: the master
+  // does not wait for a bus-off interface's drives, so the cycle is partial.
+  fw::FaultEvent ev[8];
+  EXPECT_EQ(bus.takeEvents(ev, 8), 0);
+  EXPECT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kPartial);
   EXPECT_EQ(bus.counters(0).bus_off, 1u);
   EXPECT_EQ(bus.counters(0).error_frames, 1u);
+  ASSERT_EQ(bus.takeEvents(ev, 8), 6);
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_EQ(ev[j].code, fw::FaultCode::kBusOff);
+    EXPECT_EQ(ev[j].joint, j);
+  }
   stop = true;
   th.join();
 }
