@@ -394,5 +394,32 @@ TEST(RtRunSimulated, WatchdogTripMakesTheNextWriteCommandDrivesOff) {
   (void)run.finish();
 }
 
+TEST(RunFileBus, TheMastersFaultThresholdsLoadAndReachSocketCanConfig) {
+  const std::string v = "[{name: can0, bitrate: 0}]";
+  const config::RunConfig d = config::parseRunConfig(busRun(v, sixOn("can0")), "run.yaml", kRunsDir);
+  const hal::SocketCanConfig ds = app::socketCanConfig(d.bus, 1e-4);
+  EXPECT_EQ(ds.heartbeat_timeout_s, 0.3) << "3 x the drives' 100 ms";
+  EXPECT_EQ(ds.tx_drop_fault_cycles, 3);
+  EXPECT_EQ(ds.node_conflict_syncs, 3);
+  EXPECT_EQ(ds.node_conflict_window_syncs, 100);
+  const std::string keys = "  heartbeat: {drive_period_s: 0.05, consumer_timeout_s: 0.4}\n  tx_drop_fault_cycles: 7\n"
+                           "  node_conflict_syncs: 5\n  node_conflict_window_syncs: 50\n";
+  const config::RunConfig c = config::parseRunConfig(busRun(v, sixOn("can0"), keys), "run.yaml", kRunsDir);
+  const hal::SocketCanConfig s = app::socketCanConfig(c.bus, 1e-4);
+  EXPECT_EQ(s.heartbeat_timeout_s, 0.4);
+  EXPECT_EQ(s.tx_drop_fault_cycles, 7);
+  EXPECT_EQ(s.node_conflict_syncs, 5);
+  EXPECT_EQ(s.node_conflict_window_syncs, 50);
+  EXPECT_NO_THROW(hal::SocketCanBus{s});
+  EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  tx_drop_fault_cycles: 0\n")), HasSubstr("bus.tx_drop_fault_cycles"));
+  EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  node_conflict_syncs: 17\n")),
+              AllOf(HasSubstr("bus.node_conflict_syncs"), HasSubstr("'17'"), HasSubstr("16")));
+  EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  node_conflict_syncs: 4\n  node_conflict_window_syncs: 3\n")),
+              AllOf(HasSubstr("bus.node_conflict_window_syncs"), HasSubstr("node_conflict_syncs = 4")));
+  hal::SocketCanConfig bad = s;
+  bad.node_conflict_window_syncs = 2;
+  EXPECT_THROW(hal::SocketCanBus{bad}, std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace tdvdc

@@ -16,7 +16,10 @@ bus:
   reply_timeout_s: 0.2
   layout: classic
   boot_timeout_s: 5.0
-  heartbeat: {master_period_s: 0.1, drive_period_s: 0.1, consumer_timeout_s: 0.3}
+  # The master judges the drives' heartbeats (heartbeat_timeout) by the wall clock. Generous, like
+  # reply_timeout_s: under UML on a loaded machine the whole guest stalls for up to ~0.3 s
+  # (docs/socketcan.md, "Faults the master finds"); 0.3 s (3 producer periods) is for real hardware.
+  heartbeat: {master_period_s: 0.1, drive_period_s: 0.1, consumer_timeout_s: 2.0}
   interfaces:
     - {name: vcan0, bitrate: 0, fd: false}   # vcan: no bit timing, budget "n/a"
   # UR10 torque limits 330, 330, 150, 56, 56, 56 N.m: 50 N.m rated (0.05 N.m per mille) on the big

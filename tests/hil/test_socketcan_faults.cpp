@@ -257,6 +257,9 @@ struct RigOptions {
   // true: joints 1-3 on vcan0, 4-6 on vcan1 (nodes j+1), one drive server per interface.
   bool two_interfaces = false;
   double heartbeat_vcan1_s = 0.1;  // the vcan1 server's heartbeat period (long: heartbeats stop)
+  // The master's heartbeat consumer. Generous by default: under UML on a loaded machine the
+  // whole guest stalls for up to ~0.3 s (docs/socketcan.md), and the drives' heartbeats with it.
+  double heartbeat_timeout_s = 2.0;
   double reply_timeout_s = 0.5;    // generous: UML (docs/hil.md); a late reply is kPartial, not a hang
 };
 
@@ -293,6 +296,7 @@ class Rig {
       c.drives[j].scaling = dcfg.scaling[j];
     }
     c.reply_timeout_s = o.reply_timeout_s;
+    c.heartbeat_timeout_s = o.heartbeat_timeout_s;
     c.boot_timeout_s = 5.0;
     bus_ = std::make_unique<hal::SocketCanBus>(c);
     if (!o.two_interfaces) {
@@ -452,8 +456,8 @@ TEST_F(SocketCanFaults, AFaultFreeRunRaisesNothingAndPublishesExactlyWhatTheDriv
   EXPECT_GT(c.heartbeats, 0u);
   std::int64_t max_age = 0;
   for (int j = 0; j < 6; ++j) max_age = std::max(max_age, rig.bus().driveCounters(j).max_heartbeat_age_ns);
-  EXPECT_LT(max_age, static_cast<std::int64_t>(0.3e9)) << "the consumer timeout";
-  std::printf("[ faults ] fault-free: %d cycles in %.2f s, %llu heartbeats, oldest heartbeat %.1f ms (timeout 300 ms)\n",
+  EXPECT_LT(max_age, static_cast<std::int64_t>(2e9)) << "the consumer timeout";
+  std::printf("[ faults ] fault-free: %d cycles in %.2f s, %llu heartbeats, oldest heartbeat %.1f ms (producer 100 ms)\n",
               rig.cycles(), rig.secondsSinceStart(), static_cast<unsigned long long>(c.heartbeats),
               static_cast<double>(max_age) * 1e-6);
 }
@@ -519,7 +523,9 @@ TEST_F(SocketCanFaults, ErrorFramesRaiseOnTheJointsOfTheirInterfaceOnlyOncePerEp
 }
 
 TEST_F(SocketCanFaults, LinkDownRaisesOnceOnItsJointsAndTheOtherInterfaceRunsOn) {
-  Rig rig(RigOptions{true});
+  RigOptions o{true};
+  o.heartbeat_timeout_s = 1.0;
+  Rig rig(o);
   rig.steps(20);
   const hal::BusFeedback up = rig.feedback();
   ASSERT_TRUE(shell("ip link set vcan1 down"));
@@ -529,7 +535,7 @@ TEST_F(SocketCanFaults, LinkDownRaisesOnceOnItsJointsAndTheOtherInterfaceRunsOn)
   // Down for longer than the heartbeat consumer timeout: still link_down only (its cause).
   const std::uint32_t seq0 = rig.feedback().drive[0].sequence;
   const int k0 = rig.cycles();
-  rig.stepFor(0.5);
+  rig.stepFor(1.3);
   EXPECT_EQ(rig.events.size(), 3u) << describe(rig.events);
   EXPECT_EQ(rig.feedback().drive[0].sequence, seq0 + static_cast<std::uint32_t>(rig.cycles() - k0)) << "vcan0 runs on";
   for (std::size_t j = 3; j < 6; ++j) {
@@ -584,11 +590,12 @@ TEST_F(SocketCanFaults, TheHeartbeatConsumerTimesOutPerDriveOncePerSilence) {
   // vcan1's server sends its heartbeats at NMT start, then not for 30 s.
   RigOptions o{true};
   o.heartbeat_vcan1_s = 30.0;
+  o.heartbeat_timeout_s = 0.5;
   Rig rig(o);
   rig.stepUntilEvents(3, 5.0);
   const double at_s = rig.secondsSinceStart();
   EXPECT_EQ(jointsOf(rig.events, FaultCode::kHeartbeatTimeout), kVcan1) << describe(rig.events);
-  EXPECT_GE(at_s, 0.3) << "not before the consumer timeout";
+  EXPECT_GE(at_s, 0.5) << "not before the consumer timeout";
   rig.steps(20);
   EXPECT_EQ(rig.events.size(), 3u) << describe(rig.events);
   // Drive 4 heard again (its heartbeat, injected): it is re-armed and times out again alone.
@@ -600,7 +607,7 @@ TEST_F(SocketCanFaults, TheHeartbeatConsumerTimesOutPerDriveOncePerSilence) {
   EXPECT_EQ(rig.bus().driveCounters(3).heartbeat_timeouts, 2u);
   EXPECT_EQ(rig.bus().driveCounters(0).heartbeat_timeouts, 0u);
   EXPECT_EQ(rig.statusCount(hal::CycleStatus::kOk), static_cast<std::uint64_t>(rig.cycles())) << "the PDOs flow";
-  std::printf("[ faults ] heartbeat_timeout raised %.3f s after start() (consumer timeout 0.3 s)\n", at_s);
+  std::printf("[ faults ] heartbeat_timeout raised %.3f s after start() (consumer timeout 0.5 s)\n", at_s);
 }
 
 TEST_F(SocketCanFaults, AnUnexpectedBootUpIsRaisedOnItsJointPerOccurrence) {
