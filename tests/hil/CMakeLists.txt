@@ -115,8 +115,8 @@ set_tests_properties(hil_socketcan_faults PROPERTIES LABELS "hil;${_hil_san_labe
 # Bad traffic from can-utils against `tdvdc run` + `tdvdc drives` over vcan0 (lockstep): a
 # foreign flood and malformed frames leave the telemetry byte-identical to the in-process codec
 # run; the link going down and a bus-off error frame mid-run end in a latched safe stop
-# (docs/socketcan.md, "Bad traffic"). 3000 cycles per run, three runs: ~1 min under UML.
+# (docs/socketcan.md, "Bad traffic"). 3000 cycles under the flood, 6000 for each stop: ~2 min under UML.
 add_test(NAME hil_bad_traffic
          COMMAND ${TDVDC_HIL_RUN} --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_bad_traffic.sh $<TARGET_FILE:tdvdc>
-                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/bad_traffic 3000)
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/bad_traffic 3000 6000)
 set_tests_properties(hil_bad_traffic PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)

@@ -5,15 +5,18 @@
 #      identifiers but the wrong DLC or undefined values, identifiers that are not ours, 29-bit and
 #      remote frames, error-warning frames (cansend). The telemetry must be byte-identical to the
 #      in-process codec run: nothing of it reached the controller.
-#   B. the interface going down mid-run (ip link set vcan0 down, up again 1 s later): link_down on
-#      joints 1-6, a safe stop, latched, never back to a running mode.
+#   B. the interface going down mid-run (ip link set vcan0 down; up again after the run): link_down
+#      on joints 1-6, a safe stop, latched, never back to a running mode. (Up again mid-run, the
+#      drive server is gone, ended by the ENETDOWN it read: the master would then wait the whole
+#      reply timeout every cycle; that re-arming is hil_socketcan_faults' part.)
 #   C. a bus-off error frame mid-run (cansend): bus_off on joints 1-6, the same answer.
-# The injections of B and C start after 1000 SYNCs (candump -n counts them).
+# The injections of B and C start after 1000 SYNCs (candump -n counts them); their runs are long
+# enough for the stop to end latched (max_stop_time_s 0.4 s = 4000 cycles after it).
 #
-# usage: check_bad_traffic.sh TDVDC RUNFILE OUTDIR CYCLES
+# usage: check_bad_traffic.sh TDVDC RUNFILE OUTDIR CYCLES_A CYCLES_B_C
 set -uo pipefail
-[ $# -eq 4 ] || { echo "usage: $0 TDVDC RUNFILE OUTDIR CYCLES" >&2; exit 2; }
-tdvdc=$1 run=$2 out=$3 n=$4
+[ $# -eq 5 ] || { echo "usage: $0 TDVDC RUNFILE OUTDIR CYCLES_A CYCLES_B_C" >&2; exit 2; }
+tdvdc=$1 run=$2 out=$3 n=$4 n_stop=$5
 me=check_bad_traffic
 mkdir -p "$out" || exit 1
 rm -f "$out"/*.csv "$out"/*.log
@@ -21,6 +24,14 @@ for t in cansend cangen candump ip; do
   command -v "$t" >/dev/null || { echo "$me: FAILED: $t not found (apt-get install can-utils iproute2)"; exit 1; }
 done
 fail() { echo "$me: FAILED: $*"; exit 1; }
+# The run file with a reply timeout of 5 s: the flood takes most of the guest's one CPU, and the
+# drives' answers then come up to ~0.3 s late (measured), past the file's 0.2 s; a late answer
+# would be a kPartial cycle, not bad traffic getting through. The scenario path made absolute.
+src=$run
+run="$out/run.yaml"
+sed -e "s|^scenario: |scenario: $(cd "$(dirname "$src")" && pwd)/|" -e 's|^  reply_timeout_s: .*|  reply_timeout_s: 5.0|' "$src" >"$run" ||
+  fail "cannot write $run"
+grep -q '^  reply_timeout_s: 5.0$' "$run" || fail "$src has no bus.reply_timeout_s line to replace"
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done; wait 2>/dev/null; }
 trap cleanup EXIT
@@ -83,17 +94,18 @@ fi
 echo "A: byte-identical to the in-process codec run ($(wc -l <"$out/a.csv") lines): ignored"
 
 # ---- B and C: safe stop, latched -------------------------------------------------------------------
-# $1 name, $2 the injection (a shell command), $3 the expected code name.
+# $1 name, $2 the injection (a shell command), $3 the expected code name, $4 what to run after.
 stop_case() {
-  local name=$1 inject=$2 code=$3
+  local name=$1 inject=$2 code=$3 after=$4
   start_drives "$out/drives_$name.log"
   (candump -n 1000 vcan0,080:7FF >/dev/null && eval "$inject") &
   local inj=$!
   pids+=("$inj")
-  "$tdvdc" run --config "$run" --simulated-cycles "$n" --csv "$out/$name.csv" --tdlog '' >"$out/run_$name.log" 2>&1
+  "$tdvdc" run --config "$run" --simulated-cycles "$n_stop" --csv "$out/$name.csv" --tdlog '' >"$out/run_$name.log" 2>&1
   local rc=$?
   wait "$inj" || fail "$name: the injection failed"
   stop_drives
+  eval "$after" || fail "$name: $after"
   echo "--- $name. $inject: run exit $rc"
   grep -E '^(modes|faults|  [a-z_]+ \(0x|safe stop|run complete)' "$out/run_$name.log"
   [ $rc -eq 0 ] || { cat "$out/run_$name.log"; fail "run $name did not complete"; }
@@ -106,6 +118,6 @@ stop_case() {
   never_resumes "$out/$name.csv" || fail "$name: motion resumed"
   echo "$name: $code on joints 1-6, safe stop, latched, never resumed"
 }
-stop_case B "ip link set vcan0 down && sleep 1 && ip link set vcan0 up" link_down
-stop_case C "cansend vcan0 20000040#0000000000000000" bus_off
+stop_case B "ip link set vcan0 down" link_down "ip link set vcan0 up"
+stop_case C "cansend vcan0 20000040#0000000000000000" bus_off true
 echo "$me: PASSED"
