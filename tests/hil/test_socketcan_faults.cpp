@@ -592,8 +592,10 @@ TEST_F(SocketCanFaults, TheHeartbeatConsumerTimesOutPerDriveOncePerSilence) {
   o.heartbeat_vcan1_s = 30.0;
   o.heartbeat_timeout_s = 0.5;
   Rig rig(o);
+  const std::int64_t heard_ns = rig.bus().lastHeartbeat_ns(3);  // drive 4's operational heartbeat, in start()
+  ASSERT_GT(heard_ns, 0);
   rig.stepUntilEvents(3, 5.0);
-  const double at_s = rig.secondsSinceStart();
+  const double at_s = static_cast<double>(tdvdc_hil::now_ns(CLOCK_MONOTONIC) - heard_ns) * 1e-9;
   EXPECT_EQ(jointsOf(rig.events, FaultCode::kHeartbeatTimeout), kVcan1) << describe(rig.events);
   EXPECT_GE(at_s, 0.5) << "not before the consumer timeout";
   rig.steps(20);
@@ -607,7 +609,7 @@ TEST_F(SocketCanFaults, TheHeartbeatConsumerTimesOutPerDriveOncePerSilence) {
   EXPECT_EQ(rig.bus().driveCounters(3).heartbeat_timeouts, 2u);
   EXPECT_EQ(rig.bus().driveCounters(0).heartbeat_timeouts, 0u);
   EXPECT_EQ(rig.statusCount(hal::CycleStatus::kOk), static_cast<std::uint64_t>(rig.cycles())) << "the PDOs flow";
-  std::printf("[ faults ] heartbeat_timeout raised %.3f s after start() (consumer timeout 0.5 s)\n", at_s);
+  std::printf("[ faults ] heartbeat_timeout raised %.3f s after the drive's last heartbeat (consumer timeout 0.5 s)\n", at_s);
 }
 
 TEST_F(SocketCanFaults, AnUnexpectedBootUpIsRaisedOnItsJointPerOccurrence) {
