@@ -258,6 +258,7 @@ void SocketCanBus::start(BusFeedback& first) {
   }
   // The error frames and link errors of the set-up (counted) raise nothing: the run starts clean.
   for (int i = 0; i < n_if_; ++i) if_state_[static_cast<std::size_t>(i)] = {};
+  passive_raised_.fill(false);
   published_.cycle = 0;
   published_.time_s = static_cast<double>(nowNs(CLOCK_MONOTONIC)) * 1e-9;
   first = published_;
@@ -419,10 +420,11 @@ SocketCanBus::Rx SocketCanBus::drain(int i, Phase phase) noexcept {
       if (errno == EAGAIN || errno == EWOULDBLOCK) return result;
       if (errno == EINTR) continue;
       if (linkError(errno)) {
-        // The socket's pending error (reported once, POLLERR): the interface went down.
+        // The socket's pending error (POLLERR), reported once the queue is empty: the interface
+        // went down. Nothing is left to read.
         ++c.link_errors;
         linkDown(i);
-        continue;
+        return result;
       }
       ++c.rx_errors;
       return Rx::kSocketError;
