@@ -162,6 +162,18 @@ RtRunSummary runRealtime(const config::RunConfig& config, const RealtimeOptions&
   hal::WatchdogThreadOptions wo;
   // Above the loop, so a runaway SCHED_FIFO loop cannot starve its own watchdog.
   if (config.scenario.firmware.rt.fifo_priority > 0) wo.fifo_priority = std::min(99, config.scenario.firmware.rt.fifo_priority + 1);
+  // Off the loop's CPU when the loop is pinned (and another CPU is allowed): on the same CPU the
+  // watchdog, being above the loop, would preempt it every period.
+  const int loop_cpu = config.scenario.firmware.rt.cpu;
+  if (loop_cpu >= 0) {
+    cpu_set_t allowed;
+    CPU_ZERO(&allowed);
+    if (sched_getaffinity(0, sizeof allowed, &allowed) == 0) {
+      for (int i = 0; i < 64; ++i) {
+        if (i != loop_cpu && CPU_ISSET(i, &allowed)) wo.cpu_mask |= std::uint64_t{1} << i;
+      }
+    }
+  }
   hal::WatchdogThread watchdog(config.scenario.firmware.executive, run.executive().heartbeat(), run.rtCycle(), wo);
 
   hal::RtSetupOptions ro;
@@ -198,6 +210,27 @@ RtRunSummary runRealtime(const config::RunConfig& config, const RealtimeOptions&
   r.rt_setup_ok = report.allOk();
   r.cpu_dma_latency = dma_text;
   if (watchdog.tripped()) r.watchdog_tripped = true;
+  if (options.watchdog) {
+    // snprintf, not string concatenation: GCC 12's -Wrestrict misfires on the latter here.
+    char text[512];
+    int n = wo.fifo_priority > 0 ? std::snprintf(text, sizeof text, "SCHED_FIFO %d", wo.fifo_priority)
+                                 : std::snprintf(text, sizeof text, "inherited policy");
+    const auto room = [&] { return n >= 0 && static_cast<std::size_t>(n) < sizeof text; };
+    if (wo.cpu_mask != 0) {
+      if (room()) n += std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n), ", CPUs");
+      for (int i = 0; i < 64; ++i) {
+        if (((wo.cpu_mask >> i) & 1u) != 0 && room()) n += std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n), " %d", i);
+      }
+      if (room()) n += std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n), " (not the loop's %d)", loop_cpu);
+    } else if (loop_cpu >= 0 && room()) {
+      n += std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n), ", on the loop's CPU %d (no other CPU allowed)", loop_cpu);
+    }
+    if (room()) {
+      std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n), "%s",
+                    watchdog.schedulingApplied() ? ": applied" : ": REFUSED (running with what it inherited)");
+    }
+    r.watchdog_scheduling = text;
+  }
   return r;
 }
 
@@ -292,6 +325,7 @@ std::string formatSummary(const RtRunSummary& r) {
       std::snprintf(b, sizeof b, "watchdog: %s\n", r.watchdog_tripped ? "TRIPPED (after the last cycle)" : "not tripped");
     }
     out += b;
+    if (!r.watchdog_scheduling.empty()) out += "watchdog thread: " + r.watchdog_scheduling + "\n";
   }
   if (!r.flight_files.empty() || !r.flight_error.empty()) {
     out += "flight recorder:";

@@ -79,6 +79,7 @@ struct RtRunSummary {
   std::string safe_stop_cause = "none";
   // watchdog (wall clock only)
   bool watchdog_tripped = false;
+  std::string watchdog_scheduling;  // its priority and CPUs, and whether they were granted
   std::uint64_t drives_off_cycle = kNever;
   // flight recorder
   std::vector<std::string> flight_files;

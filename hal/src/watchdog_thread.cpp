@@ -42,6 +42,13 @@ void WatchdogThread::loop() noexcept {
     sched_ok = pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0 && sched_ok;
   } else if (options_.cpu != -1) {
     sched_ok = false;
+  } else if (options_.cpu_mask != 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    for (unsigned i = 0; i < 64 && i < CPU_SETSIZE; ++i) {
+      if ((options_.cpu_mask >> i) & 1u) CPU_SET(i, &set);
+    }
+    sched_ok = pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0 && sched_ok;
   }
   sched_ok_.store(sched_ok, std::memory_order_release);
 

@@ -20,7 +20,10 @@ namespace tdvdc::hal {
 
 struct WatchdogThreadOptions {
   int fifo_priority = 0;  // 0: inherit the creator's policy; else SCHED_FIFO at this priority
-  int cpu = -1;           // -1: no affinity
+  int cpu = -1;           // -1: no affinity (unless cpu_mask)
+  // With cpu == -1: the CPUs (bit i = CPU i, 0..63) the thread may run on; 0 = inherit. tdvdc run
+  // gives it every CPU the process had except the loop's, so the check never preempts the loop.
+  std::uint64_t cpu_mask = 0;
 };
 
 class WatchdogThread {
