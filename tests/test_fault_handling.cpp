@@ -5,6 +5,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -315,6 +317,39 @@ TEST(FaultHandling, OperatorResetIsTheOnlyWayBackAndItIsBumpless) {
   EXPECT_LE(max_speed_after_reset, 2.0);
   EXPECT_LE(err_at_3_9, 1e-3);  // back on the path within a second
   EXPECT_LE(err_at_7_9, 1e-3);
+}
+
+// The matrix's judgement (issue 13): each fault kind's class and codes, and a summary that counts
+// right and wrong isolations, misses and wrong reactions apart.
+TEST(FaultMatrixJudgement, ClassesCodesAndTheSummaryCountsEachOutcomeApart) {
+  EXPECT_EQ(app::faultClassOf("encoder_frozen"), "sensing");
+  EXPECT_EQ(app::faultClassOf("actuator_dead_silent"), "actuation");
+  EXPECT_EQ(app::faultClassOf("drive_silent"), "communication");
+  EXPECT_EQ(app::faultClassOf("none"), "none");
+  EXPECT_THROW((void)app::faultClassOf("gremlins"), std::invalid_argument);
+  const std::vector<std::string> sensing = app::codesOfClass("sensing");
+  EXPECT_NE(std::find(sensing.begin(), sensing.end(), "encoder_frozen"), sensing.end());
+  const std::vector<std::string> actuation = app::codesOfClass("actuation");
+  EXPECT_EQ(std::find(actuation.begin(), actuation.end(), "encoder_frozen"), actuation.end())
+      << "a frozen encoder is never an actuation diagnosis";
+
+  std::vector<app::FaultCase> cases(5);
+  cases[0].joint = 0;  // fault-free, nothing detected, nothing done: right
+  cases[0].reaction_correct = true;
+  cases[1].joint = 3;  // right
+  cases[1].detected = cases[1].isolation_correct = cases[1].reaction_correct = true;
+  cases[2].joint = 3;  // detected on the wrong joint, wrong reaction
+  cases[2].detected = true;
+  cases[3].joint = 5;  // missed
+  cases[4].joint = 2;  // right joint and code class, wrong reaction
+  cases[4].detected = cases[4].isolation_correct = true;
+  const app::FaultMatrixSummary s = app::summarize(cases);
+  EXPECT_EQ(s.cases, 5);
+  EXPECT_EQ(s.faults, 4);
+  EXPECT_EQ(s.isolated_correctly, 2);
+  EXPECT_EQ(s.isolated_wrongly, 1);
+  EXPECT_EQ(s.missed, 1);
+  EXPECT_EQ(s.reactions_wrong, 3);
 }
 
 }  // namespace

@@ -42,8 +42,18 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
       EXPECT_LE(c.detection_latency_cycles, 200) << c.fault_code;
       worst_de = std::max(worst_de, c.detection_latency_cycles);
     }
-    if (c.outcome == "stopped") {
+    // Judged on the diagnosis (issue 13): the right joint, a code of the kind's class, and the
+    // reaction the class calls for (a sensing fault must not be taken for a dead actuator).
+    EXPECT_TRUE(c.isolation_correct) << c.fault_code << " on joint " << c.isolated_joint;
+    EXPECT_TRUE(c.reaction_correct) << "expected " << c.reaction_expected << ", took " << c.reaction_taken;
+    if (c.kind == "encoder_frozen") {
+      EXPECT_LE(c.detection_latency_cycles, 20) << "a frozen encoder within 20 cycles";
+    }
+    // Every stop, hand-over included, within UR's envelope: at rest within 0.5 s, <= 0.05 rad.
+    if (c.stop_drift_rad >= 0.0) {
+      EXPECT_EQ(c.outcome, "stopped");
       EXPECT_LE(c.stop_time_s, 0.5);
+      EXPECT_LE(c.stop_drift_rad, 0.05);
     }
     // A dead wrist actuator on this path: the arm keeps tracking (issue 4: <= 1 mm).
     if ((c.joint == 5 || c.joint == 6) && c.kind == "actuator_dead_reported") {
@@ -52,10 +62,16 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
     }
   }
   EXPECT_EQ(sum.detected, sum.faults);
+  EXPECT_EQ(sum.isolated_correctly, sum.faults);
+  EXPECT_EQ(sum.isolated_wrongly, 0);
+  EXPECT_EQ(sum.missed, 0);
+  EXPECT_EQ(sum.reactions_wrong, 0);
   EXPECT_EQ(sum.false_detections, 0);
   EXPECT_EQ(sum.lost, 0);
-  std::printf("fault matrix: %d cases, %d/%d detected, %d false, %d lost; worst latency a-c %ld, d-e %ld cycles\n",
-              sum.cases, sum.detected, sum.faults, sum.false_detections, sum.lost, worst_ac, worst_de);
+  std::printf("fault matrix: %d cases, %d/%d isolated correctly (%d wrongly, %d missed), %d false, %d wrong reactions, "
+              "%d lost; worst latency a-c %ld, d-e %ld cycles\n",
+              sum.cases, sum.isolated_correctly, sum.faults, sum.isolated_wrongly, sum.missed, sum.false_detections,
+              sum.reactions_wrong, sum.lost, worst_ac, worst_de);
 }
 
 TEST(FaultHandling, TenMinutesFaultFreeWithRealisticSensingRaiseNothing) {

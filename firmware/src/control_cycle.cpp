@@ -60,6 +60,9 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
   last_tau_Nm_.setZero();
   trusted_qd_rad_s_.setZero();
   predicted_qd_rad_s_.setZero();
+  tau_at_change_Nm_.setZero();
+  unseen_impulse_Nms_.setZero();
+  changed_ = kNoJoints;
   held_open_loop_ = kNoJoints;
 }
 
@@ -92,7 +95,9 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
     const double v = drive[k].velocity_rad_s;
     qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
     // What the encoder said last while it was still moving (a frozen or silent one repeats itself).
-    if (cycle_ == 0 || q_[j] != prev_q_rad_[j]) trusted_qd_rad_s_[j] = qd_[j];
+    const bool changed = cycle_ == 0 || q_[j] != prev_q_rad_[j];
+    if (changed) trusted_qd_rad_s_[j] = qd_[j];
+    changed_ = static_cast<JointMask>(changed ? (changed_ | (1u << j)) : (changed_ & ~(1u << j)));
     prev_q_rad_[j] = q_[j];
   }
   if ((forced_ & ~passive_) != 0) applyPassive(static_cast<JointMask>(passive_ | forced_));
@@ -216,6 +221,12 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
   for (int j = 0; j < kNumJoints; ++j) {
     if (!inMask(cmd.enable, j)) cmd.tau_Nm[j] = 0.0;  // zero torque where the drive is off, this cycle
     if (inMask(cmd.enable, j) && !inMask(passive_, j)) last_tau_Nm_[j] = cmd.tau_Nm[j];
+    if (inMask(changed_, j)) {
+      tau_at_change_Nm_[j] = cmd.tau_Nm[j];
+      unseen_impulse_Nms_[j] = 0.0;
+    } else {
+      unseen_impulse_Nms_[j] += (cmd.tau_Nm[j] - tau_at_change_Nm_[j]) * params_.period_s;
+    }
   }
   fillRecord(cmd);
   if (recorder_ != nullptr) {
@@ -242,7 +253,11 @@ void ControlCycle::holdUnobservable(CycleCommands& cmd) noexcept {
   massMatrix(m.chain(), q_, mass_kgm2_);
   for (int j = 0; j < kNumJoints; ++j) {
     if (!inMask(held, j)) continue;
-    if (!inMask(held_open_loop_, j)) predicted_qd_rad_s_[j] = trusted_qd_rad_s_[j];  // the hand-over starts
+    if (!inMask(held_open_loop_, j)) {
+      // The hand-over starts: the joint's velocity is what its reading said last, plus what the
+      // commands since then did to it (a frozen reading makes the controller push on unseen).
+      predicted_qd_rad_s_[j] = trusted_qd_rad_s_[j] + (mass_kgm2_(j, j) > 0.0 ? unseen_impulse_Nms_[j] / mass_kgm2_(j, j) : 0.0);
+    }
     // Brake at the torque limit (less gravity's share) until the model says the joint is at rest;
     // the last cycle's deceleration is cut to what is left, so the prediction ends at zero.
     const double v = predicted_qd_rad_s_[j];

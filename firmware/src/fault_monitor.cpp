@@ -75,6 +75,8 @@ void validate(const MonitorParams& p) {
   require(p.frozen_min_ref_speed_rad_s > 0.0, "frozen_min_ref_speed_rad_s", p.frozen_min_ref_speed_rad_s,
           "a speed > 0 rad/s");
   require(p.jump_margin_rad > 0.0, "jump_margin_rad", p.jump_margin_rad, "an angle > 0 rad");
+  require(p.encoder_resolution_rad >= 0.0 && p.encoder_resolution_rad < 0.1, "encoder_resolution_rad", p.encoder_resolution_rad,
+          "an angle in [0, 0.1) rad (one encoder count; 0 = ideal)");
 }
 
 FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
@@ -208,10 +210,10 @@ int FaultMonitor::frozenReading(const MonitorInput& in) const noexcept {
   int best = -1;
   for (int i = 0; i < kNumJoints; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    // Should it move? Its reference does, or it was moving when its reading last changed (a joint
-    // cannot stop dead in one sample).
-    const bool should_move = std::abs(in.qd_ref_rad_s[i]) > params_.frozen_min_ref_speed_rad_s ||
-                             std::abs(moving_velocity_[k]) > params_.frozen_min_ref_speed_rad_s;
+    // Should its reading have changed? Its reference, or its speed when its reading last changed
+    // (a joint cannot stop dead in one sample), covers a count within d's window.
+    const double speed = std::max(std::abs(in.qd_ref_rad_s[i]), std::abs(moving_velocity_[k]));
+    const bool should_move = speed > params_.encoder_resolution_rad / (params_.effectiveness_cycles * params_.period_s);
     if (inMask(in.passive, i) || !should_move) continue;
     // unchanged_count_ is this joint's run of identical readings up to the last sample (updated
     // after this detector in update()): +1 for the sample of this cycle.

@@ -151,6 +151,11 @@ class ControlCycle {
   JointVec trusted_qd_rad_s_ = JointVec::Zero();
   JointVec prev_q_rad_ = JointVec::Zero();
   JointVec predicted_qd_rad_s_ = JointVec::Zero();
+  // Since each joint's reading last changed: the torque commanded then, and the integral of the
+  // commands' departure from it [N m s] (what the drive did to the joint while nobody saw it).
+  JointVec tau_at_change_Nm_ = JointVec::Zero();
+  JointVec unseen_impulse_Nms_ = JointVec::Zero();
+  JointMask changed_ = kNoJoints;  // joints whose reading changed in this cycle's sample
   JointMask held_open_loop_ = kNoJoints;
   JointVec gravity_Nm_ = JointVec::Zero();  // workspace
   JointMat mass_kgm2_ = JointMat::Zero();    // workspace

@@ -4,7 +4,7 @@
 //
 // Groups: 0x1xx bus / communication, 0x2xx drive, 0x3xx estimator / controller, 0x4xx limits.
 // Severity: kHard faults change the mode (underactuated, safe stop); kWarning is reported only.
-// Every code is raised by something (heartbeat_timeout: by the CAN backend, still to come).
+// Every code is raised by something (the bus codes by the SocketCAN backend or the bus adapter).
 // Retired numbers, never to be reused: 0x302 unobservable_joint (unobservability comes with the
 // stale-feedback, frozen-encoder and encoder-jump codes themselves), 0x401 torque_saturated and
 // 0x402 overrun (reported as data: ControlOutput::saturated, the executive's overrun counts and

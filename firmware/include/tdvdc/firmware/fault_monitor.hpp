@@ -113,6 +113,10 @@ struct MonitorParams {
   int frozen_confirm_cycles = 20;  // unchanged reading that turns a probe failure into kEncoderFrozen
   double frozen_min_ref_speed_rad_s = 0.01;  // the joint must move faster than this for "frozen"
   double jump_margin_rad = 0.01;             // |dq - qd T| beyond this is a jump
+  // The encoders' resolution (one count) [rad]; 0: ideal. When d confirms, a joint whose reading
+  // stayed identical through its confirmation although it moves faster than one count per d
+  // window (resolution / (effectiveness_cycles T)) is blamed on its encoder (kEncoderFrozen).
+  double encoder_resolution_rad = 0.0;
 };
 
 // Throws std::invalid_argument naming the parameter, the value and the allowed range.
