@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
@@ -171,6 +172,26 @@ void SocketCanBus::start(BusFeedback& first) {
     fd_[static_cast<std::size_t>(i)] = s;
     const unsigned idx = ::if_nametoindex(itf.name.c_str());
     if (idx == 0) throw std::runtime_error(where + "no such interface (if_nametoindex: " + errnoText(errno) + ")");
+    // The transmit queue must hold one cycle's frames (an RPDO per drive, the SYNC, a heartbeat):
+    // a shorter one drops set-points every cycle (ENOBUFS). 0 is a queueless device (vcan).
+    {
+      int frames = 2;
+      for (const SocketCanDrive& d : config_.drives) frames += d.interface == i ? 1 : 0;
+      const std::string path = "/sys/class/net/" + itf.name + "/tx_queue_len";
+      std::FILE* f = std::fopen(path.c_str(), "r");
+      long len = -1;
+      if (f != nullptr) {
+        if (std::fscanf(f, "%ld", &len) != 1) len = -1;
+        std::fclose(f);
+      }
+      if (len < 0) throw std::runtime_error(where + "cannot read " + path + " (is /sys mounted?)");
+      tx_queue_len_[static_cast<std::size_t>(i)] = len;
+      if (len > 0 && len < frames) {
+        throw std::runtime_error(where + "txqueuelen " + std::to_string(len) + " is shorter than one cycle's " +
+                                 std::to_string(frames) + " frames: ip link set " + itf.name + " txqueuelen " +
+                                 std::to_string(std::max(frames, 16)) + " (docs/deployment.md, CAN)");
+      }
+    }
     const auto opt = [&](int level, int name, const void* v, socklen_t n, const char* what) {
       if (::setsockopt(s, level, name, v, n) != 0) throw std::runtime_error(where + what + " failed: " + errnoText(errno));
     };

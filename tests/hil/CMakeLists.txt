@@ -120,3 +120,10 @@ add_test(NAME hil_bad_traffic
          COMMAND ${TDVDC_HIL_RUN} --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_bad_traffic.sh $<TARGET_FILE:tdvdc>
                  ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/bad_traffic 3000 6000)
 set_tests_properties(hil_bad_traffic PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# The master's txqueuelen check at start (hal::SocketCanBus::start): a queue shorter than one
+# cycle's frames is refused by name; vcan's 0 and a long enough queue pass (docs/socketcan.md).
+add_test(NAME hil_socketcan_txqueuelen
+         COMMAND ${TDVDC_HIL_RUN} --timeout 120 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_txqueuelen.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml)
+set_tests_properties(hil_socketcan_txqueuelen PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 150 RESOURCE_LOCK tdvdc_hil_vcan)

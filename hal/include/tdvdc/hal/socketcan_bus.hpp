@@ -184,6 +184,9 @@ class SocketCanBus final : public DriveBus {
     return if_state_[static_cast<std::size_t>(interface)];
   }
   [[nodiscard]] const SocketCanStats& stats() const noexcept { return stats_; }
+  // Interface i's txqueuelen as start() read it (0: a queueless device such as vcan; -1 before).
+  // start() refuses one shorter than a cycle's frames on that interface.
+  [[nodiscard]] long txQueueLength(int interface) const noexcept { return tx_queue_len_[static_cast<std::size_t>(interface)]; }
   // The kernel's receive stamp (SO_TIMESTAMPNS, CLOCK_REALTIME, docs/hil.md) of drive j's last
   // published TPDO1 [ns since the epoch]; 0 before the first.
   [[nodiscard]] std::int64_t lastRxStampRealtime_ns(int drive) const noexcept {
@@ -245,6 +248,7 @@ class SocketCanBus final : public DriveBus {
   SocketCanConfig config_;
   std::vector<cia402::DriveScale> scale_;
   std::array<int, kMaxCanInterfaces> fd_{-1, -1, -1, -1};
+  std::array<long, kMaxCanInterfaces> tx_queue_len_{-1, -1, -1, -1};
   int n_if_ = 0;
   std::array<SocketCanCounters, kMaxCanInterfaces> counters_{};
   std::array<SocketCanInterfaceState, kMaxCanInterfaces> if_state_{};
