@@ -191,7 +191,7 @@ TEST(RunFileBus, RefusesBadBusesAtTheirKey) {
               AllOf(HasSubstr("bus.interfaces[0]"), HasSubstr("> 100 %")));
   // not built yet
   EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  layout: fd_aggregate\n")), AllOf(HasSubstr("bus.layout"), HasSubstr("not built yet")));
-  EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  bus_time: true\n")), AllOf(HasSubstr("bus.bus_time"), HasSubstr("not built yet")));
+  EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  bus_time: true\n")), AllOf(HasSubstr("bus.bus_time"), HasSubstr("bitrate 0")));
   EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  codec: none\n")), AllOf(HasSubstr("bus.codec"), HasSubstr("always CiA 402")));
   EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  warn_load: 1.5\n")), HasSubstr("bus.warn_load"));
   EXPECT_THAT(runErrorOf("scenario: ../scenarios/paper_ur10_j5.yaml\nduration_s: 1\nbus: {backend: socketcan}\n"),

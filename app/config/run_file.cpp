@@ -68,11 +68,8 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
            "classic");
     }
   }
-  if (auto f = optionalKey(b, "bus_time")) {
-    if (readBool(*f)) {
-      fail(*f, "got 'true': bus-time mode (the executive timed by the bus) is not built yet", "false (the executive's clock times the loop)");
-    }
-  }
+  std::optional<YamlField> bus_time_f = optionalKey(b, "bus_time");
+  if (bus_time_f) bus.bus_time = readBool(*bus_time_f);
   if (auto f = optionalKey(b, "warn_load")) bus.warn_load = readDouble(*f, NumberRange{0.0, 1.0, true, false});
   if (auto h = optionalKey(b, "heartbeat")) {
     requireKeys(*h, {"master_period_s", "drive_period_s", "consumer_timeout_s"});
@@ -174,6 +171,19 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
     }
     bus.has_drives = true;
   }
+  if (bus.bus_time) {
+    // The simulated drives impose the wire time of each interface's bit rate, in simulated time.
+    if (!bus.lockstep) fail(*bus_time_f, "got 'true' with lockstep: false", "false, or lockstep: true (the wire is timed in SYNCs)");
+    if (!bus.has_drives) fail(*bus_time_f, "got 'true' without bus.drives", "false, or declare the interfaces and drives");
+    for (std::size_t i = 0; i < bus.interfaces.size(); ++i) {
+      bool has = false;
+      for (const BusDriveConfig& d : bus.drives) has = has || d.interface == static_cast<int>(i);
+      if (has && bus.interfaces[i].bitrate == 0) {
+        fail(*bus_time_f, "got 'true', but interface " + bus.interfaces[i].name + " has bitrate 0 (no bit timing)",
+             "false, or a bitrate on every interface with drives (the wire time it imposes)");
+      }
+    }
+  }
   if (bus.backend == BusBackend::kSocketCan) bus.codec = BusCodec::kCia402;  // the wire's (kept for --backend sim)
   if (bus.codec == BusCodec::kCia402) {
     const int delay = c.scenario.simOptions().transport_delay_cycles;
@@ -202,7 +212,13 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
     char load[160];
     std::snprintf(load, sizeof load, "worst case %.1f us per %.0f us cycle = %.1f %% load", row.bus_time_s * 1e6, row.period_s * 1e6,
                   row.load * 100.0);
-    if (row.verdict == hal::budget::Verdict::kInfeasible && options.refuse_over_budget) {
+    // With bus_time the simulated drives impose the wire time: an over-subscribed bus is then a
+    // run to watch fail (stale answers), not a file to refuse.
+    if (row.verdict == hal::budget::Verdict::kInfeasible && bus.bus_time) {
+      bus.warnings.push_back(c.source_path + ": warning: bus interface " + in[i].name + ": " + load +
+                             " > 100 %: infeasible; bus_time: true lets it run (its answers will miss their cycles)");
+    }
+    if (row.verdict == hal::budget::Verdict::kInfeasible && options.refuse_over_budget && !bus.bus_time) {
       fail(if_fields[i], "interface " + in[i].name + ": " + load + " > 100 % (tdvdc budget prints the frames)",
            "a load <= 100 %: a higher bit rate, fewer drives on this interface, or a longer period");
     }

@@ -45,6 +45,9 @@ struct BusConfig {
   BusBackend backend = BusBackend::kSim;
   BusCodec codec = BusCodec::kNone;
   bool lockstep = true;
+  // Bus-time mode (docs/socketcan.md, "Bus time"): the simulated drives' answers keep the wire
+  // time of each interface's bit rate (a frame that misses its cycle is not delivered).
+  bool bus_time = false;
   double reply_timeout_s = 5e-4;
   hal::cia402::BusLayout layout = hal::cia402::BusLayout::kClassic;
   double warn_load = hal::budget::kDefaultWarnThreshold;

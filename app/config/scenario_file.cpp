@@ -51,16 +51,18 @@ std::vector<sim::FaultSpec> readFaults(const YamlField& faults) {
   const std::size_t n = requireSequence(faults);
   for (std::size_t i = 0; i < n; ++i) {
     const YamlField f = element(faults, i);
-    requireKeys(f, {"joint", "kind", "at_s", "torque_fraction", "frictionless"});
+    requireKeys(f, {"joint", "kind", "at_s", "torque_fraction", "frictionless", "error_code"});
     sim::FaultSpec s;
     s.joint = readInt(requireKey(f, "joint"), 1, fw::kNumJoints);
     const std::string kind = readChoice(requireKey(f, "kind"), {"actuator_dead_reported", "actuator_dead_silent",
                                                                 "drive_silent", "encoder_frozen", "torque_capped", "drive_trip",
-                                                                "drive_not_enabled", "bus_off"});
+                                                                "drive_not_enabled", "bus_off", "emcy", "heartbeat_stop",
+                                                                "link_down", "drive_reset"});
     for (sim::FaultKind k : {sim::FaultKind::kActuatorDeadReported, sim::FaultKind::kActuatorDeadSilent,
                              sim::FaultKind::kDriveSilent, sim::FaultKind::kEncoderFrozen, sim::FaultKind::kTorqueCapped,
                              sim::FaultKind::kDriveTrip, sim::FaultKind::kDriveNotEnabled,
-                             sim::FaultKind::kBusOff}) {
+                             sim::FaultKind::kBusOff, sim::FaultKind::kEmcy, sim::FaultKind::kHeartbeatStop,
+                             sim::FaultKind::kLinkDown, sim::FaultKind::kDriveReset}) {
       if (kind == sim::toString(k)) s.kind = k;
     }
     s.at_s = readDouble(requireKey(f, "at_s"), NumberRange::nonNegative());
@@ -69,6 +71,11 @@ std::vector<sim::FaultSpec> readFaults(const YamlField& faults) {
       s.torque_fraction = readDouble(tf, NumberRange{0.0, 1.0, false, true});
     } else if (auto tf = optionalKey(f, "torque_fraction")) {
       fail(*tf, "torque_fraction given for kind " + kind, "torque_fraction only with kind torque_capped");
+    }
+    if (s.kind == sim::FaultKind::kEmcy) {
+      s.error_code = static_cast<std::uint16_t>(readInt(requireKey(f, "error_code"), 1, 0xFFFF));
+    } else if (auto ef = optionalKey(f, "error_code")) {
+      fail(*ef, "error_code given for kind " + kind, "error_code only with kind emcy");
     }
     if (auto fr = optionalKey(f, "frictionless")) {
       s.frictionless = readBool(*fr);

@@ -8,7 +8,7 @@
 
 #include "config/config_error.hpp"
 #include "firmware_loop.hpp"
-#include "tdvdc/sim_hal/can_drive_server.hpp"
+#include "tdvdc/hal/posix_util.hpp"
 
 namespace tdvdc::app {
 
@@ -20,32 +20,41 @@ extern "C" void onStopSignal(int) { g_stop.store(true); }  // a lock-free store:
 
 }  // namespace
 
-int serveDrives(const config::RunConfig& c, std::uint64_t max_syncs) {
+sim::CanDriveServerConfig driveServerConfig(const config::RunConfig& c) {
   if (c.bus.backend != config::BusBackend::kSocketCan) {
     throw config::ConfigError(c.source_path + ": bus.backend: got '" + toString(c.bus.backend) +
                               "'; tdvdc drives serves a socketcan run file's drives (allowed: backend socketcan)");
   }
-  if (c.bus.interfaces.size() != 1) {
-    throw config::ConfigError(c.source_path + ": bus.interfaces: got " + std::to_string(c.bus.interfaces.size()) +
-                              " interfaces; tdvdc drives serves one interface (several: not built yet)");
-  }
-  const config::BusInterfaceConfig& itf = c.bus.interfaces[0];
-  const std::unique_ptr<sim::SimulatedDrives> drives = makeSimulatedDrives(c.scenario, c.controller, true);
   sim::CanDriveServerConfig sc;
-  sc.interface = itf.name;
-  sc.fd = itf.fd;
-  sc.drives = cia402DriveConfig(c.bus);
+  sc.interfaces.clear();
+  for (const config::BusInterfaceConfig& i : c.bus.interfaces) sc.interfaces.push_back(sim::CanDriveInterface{i.name, i.fd});
+  sc.drives = cia402DriveConfig(c.bus, c.scenario.firmware.period_s);
   sc.heartbeat_period_s = c.bus.drive_heartbeat_s;
   sc.return_on_nmt_stop = true;
+  return sc;
+}
+
+int serveDrives(const config::RunConfig& c, std::uint64_t max_syncs) {
+  sim::CanDriveServerConfig sc = driveServerConfig(c);
   sc.max_syncs = max_syncs;
+  const std::unique_ptr<sim::SimulatedDrives> drives = makeSimulatedDrives(c.scenario, c.controller, true);
   sim::CanDriveServer server(*drives, sc);  // throws naming the interface
 
   g_stop.store(false);
   void (*prev_int)(int) = std::signal(SIGINT, onStopSignal);
   void (*prev_term)(int) = std::signal(SIGTERM, onStopSignal);
-  std::printf("drives: serving scenario %s, 6 drives (nodes", c.scenario.name.c_str());
-  for (std::uint8_t n : sc.drives.nodes) std::printf(" %u", static_cast<unsigned>(n));
-  std::printf(") on %s, lockstep (one plant step per SYNC); until SIGINT / SIGTERM or NMT stop\n", itf.name.c_str());
+  std::printf("drives: serving scenario %s, 6 drives (", c.scenario.name.c_str());
+  for (std::size_t j = 0; j < hal::kMaxDrives; ++j) {
+    std::printf("%snode %u on %s", j == 0 ? "" : ", ", static_cast<unsigned>(sc.drives.nodes[j]),
+                sc.interfaces[sc.drives.interface[j]].name.c_str());
+  }
+  std::printf("), lockstep (one plant step per SYNC round)%s; until SIGINT / SIGTERM or NMT stop\n",
+              sc.drives.bus_time.enabled ? ", bus time (the interfaces' bit rates)" : "");
+  for (const sim::FaultSpec& f : drives->options().faults) {
+    if (!sim::isBusOnly(f.kind)) continue;
+    std::printf("drives: bus fault %s on joint %d at cycle %lld\n", sim::toString(f.kind), f.joint,
+                static_cast<long long>(sim::faultStartCycle(f, drives->periodSeconds())));
+  }
   std::fflush(stdout);
   const auto t0 = std::chrono::steady_clock::now();
   const bool ok = server.serve(g_stop);
@@ -54,13 +63,24 @@ int serveDrives(const config::RunConfig& c, std::uint64_t max_syncs) {
   std::signal(SIGTERM, prev_term == SIG_ERR ? SIG_DFL : prev_term);
 
   const sim::CanDriveServerCounters& k = server.counters();
-  const char* why = !ok ? "socket error" : g_stop.load() ? "signal" : server.nmtState() == hal::cia402::NmtState::kStopped ? "NMT stop" : "--cycles reached";
+  const char* why = !ok                                                          ? "socket error"
+                    : g_stop.load()                                              ? "signal"
+                    : max_syncs != 0 && k.syncs >= max_syncs                     ? "--cycles reached"
+                    : k.links_set_down + k.links_lost >= sc.interfaces.size()    ? "every interface down"
+                                                                                 : "NMT stop";
   std::printf("drives: stopped (%s) after %.3f s: %llu SYNCs served (= plant steps), %llu RPDOs, %llu NMT, "
-              "%llu frames received, %llu sent, %llu dropped, %llu bad\n",
+              "%llu frames received, %llu sent, %llu dropped, %llu bad, %llu late (bus time)\n",
               why, wall, static_cast<unsigned long long>(k.syncs), static_cast<unsigned long long>(k.rpdos),
               static_cast<unsigned long long>(k.nmt), static_cast<unsigned long long>(k.frames_received),
               static_cast<unsigned long long>(k.frames_sent), static_cast<unsigned long long>(k.tx_dropped),
-              static_cast<unsigned long long>(k.bad_frames));
+              static_cast<unsigned long long>(k.bad_frames), static_cast<unsigned long long>(k.late_frames));
+  if (k.heartbeats_stopped + k.drive_resets + k.links_set_down + k.link_errors + k.links_lost > 0) {
+    const std::string link_error = k.link_errors == 0 ? "" : ", setting a link down failed: " + hal::errnoText(k.link_errno);
+    std::printf("drives: bus faults: %llu heartbeats stopped, %llu drive resets, %llu links set down, %llu links lost%s\n",
+                static_cast<unsigned long long>(k.heartbeats_stopped), static_cast<unsigned long long>(k.drive_resets),
+                static_cast<unsigned long long>(k.links_set_down), static_cast<unsigned long long>(k.links_lost),
+                link_error.c_str());
+  }
   const fw::TimingStats& si = server.syncInterval();
   std::printf("drives: SYNC to SYNC (the master's whole cycle) [us]: p50 %.0f, p99 %.0f, max %.0f over %llu intervals\n",
               static_cast<double>(si.percentile_ns(50)) * 1e-3, static_cast<double>(si.percentile_ns(99)) * 1e-3,

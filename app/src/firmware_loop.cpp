@@ -26,11 +26,19 @@ std::unique_ptr<sim::SimulatedDrives> makeSimulatedDrives(const config::Scenario
   return drives;
 }
 
-sim::Cia402DriveConfig cia402DriveConfig(const config::BusConfig& bus) {
+sim::Cia402DriveConfig cia402DriveConfig(const config::BusConfig& bus, double period_s) {
   sim::Cia402DriveConfig c;
   for (std::size_t j = 0; j < hal::kMaxDrives; ++j) {
     c.nodes[j] = bus.drives[j].node_id;
     c.scaling[j] = bus.drives[j].scaling;
+    c.interface[j] = static_cast<std::uint8_t>(bus.drives[j].interface);
+  }
+  c.bus_time.enabled = bus.bus_time;
+  c.bus_time.period_s = period_s;
+  c.bus_time.master_heartbeat_s = bus.master_heartbeat_s;
+  c.bus_time.drive_heartbeat_s = bus.drive_heartbeat_s;
+  for (std::size_t i = 0; i < bus.interfaces.size() && i < c.bus_time.bitrate_bps.size(); ++i) {
+    c.bus_time.bitrate_bps[i] = bus.interfaces[i].bitrate;
   }
   return c;
 }
@@ -64,12 +72,15 @@ FirmwareLoop::FirmwareLoop(const config::Scenario& s, const LoopOptions& o) {
   switch (o.bus.backend) {
     case config::BusBackend::kSim: {
       const bool codec = o.bus.codec == config::BusCodec::kCia402;
+      // heartbeat_stop, link_down and drive_reset need a bus (the drive server, tdvdc drives).
+      sim::refuseBusOnlyFaults(s.simOptions(), codec ? "the in-process backend (bus.backend sim, codec cia402)"
+                                                     : "the in-process backend (bus.backend sim, codec none)");
       auto drives = makeSimulatedDrives(s, o.controller, codec);
       drives->setPlantStepClock(o.plant_step_clock);
       simulated_ = drives.get();
       if (codec) {
         owned_drives_ = std::move(drives);
-        bus_ = std::make_unique<sim::Cia402LoopbackBus>(*owned_drives_, cia402DriveConfig(o.bus));
+        bus_ = std::make_unique<sim::Cia402LoopbackBus>(*owned_drives_, cia402DriveConfig(o.bus, s.firmware.period_s));
       } else {
         bus_ = std::move(drives);
       }

@@ -76,8 +76,9 @@ fw::JointVec simulatedStartPosition(const config::Scenario& scenario, fw::Contro
 // loader refuses scenarios with more. Used by FirmwareLoop and by `tdvdc drives`: one computation.
 std::unique_ptr<sim::SimulatedDrives> makeSimulatedDrives(const config::Scenario& scenario, fw::ControllerKind controller,
                                                           bool cia402);
-// The drive side's node-IDs and scaling (codec cia402, the drive server) from a bus section.
-sim::Cia402DriveConfig cia402DriveConfig(const config::BusConfig& bus);
+// The drive side's node-IDs, interfaces, scaling and bus-time mode (codec cia402, the drive
+// server) from a bus section and the control period.
+sim::Cia402DriveConfig cia402DriveConfig(const config::BusConfig& bus, double period_s);
 // The SocketCAN master's configuration from a bus section and the control period.
 hal::SocketCanConfig socketCanConfig(const config::BusConfig& bus, double period_s);
 

@@ -1,4 +1,5 @@
 #include "tdvdc/sim_hal/can_drive_server.hpp"
+#include "tdvdc/hal/bus_budget.hpp"
 #include "tdvdc/hal/posix_util.hpp"
 
 #include <linux/can.h>
@@ -6,6 +7,7 @@
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -97,34 +99,95 @@ PowerState nextPowerState(PowerState s, std::uint16_t cw) noexcept {
 // ---- Cia402DriveSide ------------------------------------------------------------------------
 
 Cia402DriveSide::Cia402DriveSide(const Cia402DriveConfig& config) : config_(config), scale_(makeScales(config)) {
+  std::array<bool, kMaxBusInterfaces> used{};
   for (int j = 0; j < hal::kMaxDrives; ++j) {
-    const std::uint8_t n = config_.nodes[static_cast<std::size_t>(j)];
+    const auto k = static_cast<std::size_t>(j);
+    const std::uint8_t n = config_.nodes[k];
+    const int itf = config_.interface[k];
+    if (itf >= kMaxBusInterfaces) {
+      throw std::invalid_argument("cia402 drives: interface[" + std::to_string(j) + "] = " + std::to_string(itf) + ": 0.." +
+                                  std::to_string(kMaxBusInterfaces - 1));
+    }
+    used[static_cast<std::size_t>(itf)] = true;
     if (!c4::isNodeId(n)) throw std::invalid_argument("cia402 drives: nodes[" + std::to_string(j) + "] = " + std::to_string(n) + ": 1..127");
     for (int i = 0; i < j; ++i) {
-      if (config_.nodes[static_cast<std::size_t>(i)] == n) {
+      if (config_.nodes[static_cast<std::size_t>(i)] == n && config_.interface[static_cast<std::size_t>(i)] == itf) {
         throw std::invalid_argument("cia402 drives: nodes[" + std::to_string(j) + "] = " + std::to_string(n) +
-                                    ": already nodes[" + std::to_string(i) + "]");
+                                    ": already nodes[" + std::to_string(i) + "] on interface " + std::to_string(itf));
       }
     }
   }
+  const BusTimeConfig& bt = config_.bus_time;
+  if (bt.enabled) {
+    if (!(bt.period_s > 0.0) || !(bt.master_heartbeat_s >= 0.0) || !(bt.drive_heartbeat_s >= 0.0)) {
+      throw std::invalid_argument("cia402 drives: bus_time: period_s > 0 and heartbeat periods >= 0 required");
+    }
+    // Payload lengths of the master's frames, as the codec encodes them.
+    c4::CanFrame f;
+    (void)c4::encodeRpdo1(1, c4::Rpdo1{}, f);
+    const std::uint8_t rpdo_len = f.len;
+    c4::encodeSync(f);
+    const std::uint8_t sync_len = f.len;
+    for (int i = 0; i < kMaxBusInterfaces; ++i) {
+      const auto ii = static_cast<std::size_t>(i);
+      if (!used[ii]) continue;
+      const std::uint32_t bps = bt.bitrate_bps[ii];
+      if (bps == 0) {
+        throw std::invalid_argument("cia402 drives: bus_time: interface " + std::to_string(i) +
+                                    " has bit rate 0; allowed: the interface's nominal bit rate (bus-time mode imposes it)");
+      }
+      hal::budget::checkNominalBitrate("bus_time: interface " + std::to_string(i), bps);  // throws naming it
+      for (std::uint32_t len = 0; len <= 8; ++len) {
+        frame_time_s_[ii][len] = static_cast<double>(hal::budget::classicFrameBits(len)) / static_cast<double>(bps);
+      }
+      int drives_here = 0;
+      for (std::uint8_t d : config_.interface) drives_here += d == i ? 1 : 0;
+      double t = drives_here * frame_time_s_[ii][rpdo_len] + frame_time_s_[ii][sync_len];
+      // Heartbeats (1 byte) amortised over their periods, as the bus budget counts them.
+      if (bt.master_heartbeat_s > 0.0) t += bt.period_s / bt.master_heartbeat_s * frame_time_s_[ii][1];
+      if (bt.drive_heartbeat_s > 0.0) t += drives_here * bt.period_s / bt.drive_heartbeat_s * frame_time_s_[ii][1];
+      master_time_s_[ii] = t;
+    }
+  }
   state_.fill(PowerState::kSwitchOnDisabled);
+  link_lost_syncs_.fill(-1);
 }
 
 void Cia402DriveSide::reset(const hal::BusFeedback& sample) noexcept {
   rpdo_.fill(c4::Rpdo1{});
   state_.fill(PowerState::kSwitchOnDisabled);
   for (auto& h : hops_) h.fill(0);
+  link_lost_syncs_.fill(-1);
   commands_ = {};
   sample_ = sample;
   for (int j = 0; j < hal::kMaxDrives; ++j) sent_error_[static_cast<std::size_t>(j)] = sample.drive[static_cast<std::size_t>(j)].error_code;
   syncs_ = 0;
+  wire_free_s_.fill(0.0);
+  backlog_s_.fill(0.0);
+  late_.fill(0);
 }
 
-int Cia402DriveSide::driveOf(std::uint8_t node) const noexcept {
+int Cia402DriveSide::driveOf(int interface, std::uint8_t node) const noexcept {
   for (int j = 0; j < hal::kMaxDrives; ++j) {
-    if (config_.nodes[static_cast<std::size_t>(j)] == node) return j;
+    const auto k = static_cast<std::size_t>(j);
+    if (config_.nodes[k] == node && config_.interface[k] == interface) return j;
   }
   return -1;
+}
+
+void Cia402DriveSide::resetDrive(int drive) noexcept {
+  const auto k = static_cast<std::size_t>(drive);
+  if (state_[k] != PowerState::kSwitchOnDisabled) ++hops_[k][static_cast<std::size_t>(PowerState::kSwitchOnDisabled)];
+  state_[k] = PowerState::kSwitchOnDisabled;
+  // After a reset the drive's outputs are at their power-on values: the spring-applied brake's
+  // "set brake" output on (0x60FE:01 bit 0), controlword 0 (disable voltage).
+  rpdo_[k] = c4::Rpdo1{};
+  rpdo_[k].digital_outputs = c4::kOutputBrake;
+}
+
+void Cia402DriveSide::loseLink(int drive) noexcept {
+  int& n = link_lost_syncs_[static_cast<std::size_t>(drive)];
+  if (n < 0) n = 0;
 }
 
 int Cia402DriveSide::framesOf(int j, Frames& out, int n) const noexcept {
@@ -141,18 +204,26 @@ int Cia402DriveSide::framesOf(int j, Frames& out, int n) const noexcept {
   t2.velocity = v;
   const double nm_per_permille = sc.torqueNm(1);
   t2.torque_permille = fb.torque_valid ? saturate<std::int16_t>(fb.torque_Nm / nm_per_permille) : 0;
-  (void)c4::encodeTpdo1(config_.nodes[k], t1, out[static_cast<std::size_t>(n)]);
-  (void)c4::encodeTpdo2(config_.nodes[k], t2, out[static_cast<std::size_t>(n + 1)]);
+  DriveFrame& a = out[static_cast<std::size_t>(n)];
+  DriveFrame& b = out[static_cast<std::size_t>(n + 1)];
+  (void)c4::encodeTpdo1(config_.nodes[k], t1, a.frame);
+  (void)c4::encodeTpdo2(config_.nodes[k], t2, b.frame);
+  a.drive = j;
+  b.drive = j;
   return n + 2;
 }
 
-int Cia402DriveSide::currentFrames(Frames& out) const noexcept {
+int Cia402DriveSide::currentFrames(Frames& out, int drive) const noexcept {
   int n = 0;
-  for (int j = 0; j < hal::kMaxDrives; ++j) n = framesOf(j, out, n);
+  for (int j = 0; j < hal::kMaxDrives; ++j) {
+    if (drive < 0 || j == drive) n = framesOf(j, out, n);
+  }
   return n;
 }
 
 int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus& status) noexcept {
+  const std::uint64_t k_sync = syncs_;
+  const int link_timeout = drives.options().drive_silent_timeout_cycles;
   // 1. The latched controlwords act at this SYNC: one hop of each state machine.
   for (int j = 0; j < hal::kMaxDrives; ++j) {
     const auto k = static_cast<std::size_t>(j);
@@ -165,6 +236,9 @@ int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus
     cmd.torque_Nm = scale_[k].torqueNm(r.target_torque_permille);
     cmd.brake = (r.digital_outputs & c4::kOutputBrake) != 0;
     cmd.fault_reset = (r.controlword & c4::controlword::kFaultResetBit) != 0;
+    // A drive without its link holds the last RPDO, then its own link timeout: torque off, brake.
+    int& lost = link_lost_syncs_[k];
+    if (lost >= 0 && ++lost > link_timeout) cmd = hal::DriveCommand{0.0, false, false, true};
   }
   // 2. Exactly one plant step (lockstep).
   std::array<std::uint32_t, hal::kMaxDrives> seq{};
@@ -188,151 +262,379 @@ int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus
       c4::Emcy e;
       e.error_code = fb.error_code;
       e.error_register = fb.error_code != 0 ? 0x01 : 0x00;
-      (void)c4::encodeEmcy(config_.nodes[k], e, out[static_cast<std::size_t>(n++)]);
+      DriveFrame& d = out[static_cast<std::size_t>(n++)];
+      (void)c4::encodeEmcy(config_.nodes[k], e, d.frame);
+      d.drive = j;
       sent_error_[k] = fb.error_code;
     }
     n = framesOf(j, out, n);
   }
-  return n;
+  return config_.bus_time.enabled ? applyBusTime(k_sync, out, n) : n;
+}
+
+int Cia402DriveSide::applyBusTime(std::uint64_t k, Frames& out, int n) noexcept {
+  const double T = config_.bus_time.period_s;
+  const double t_sync = static_cast<double>(k) * T;
+  // The window ends where the next cycle starts; the slack absorbs rounding in k * T.
+  const double deadline = t_sync + T * (1.0 + 1e-9);
+  std::array<double, kMaxFramesPerSync> end_s{};
+  std::array<int, kMaxFramesPerSync> order{};
+  for (int i = 0; i < kMaxBusInterfaces; ++i) {
+    const auto ii = static_cast<std::size_t>(i);
+    if (master_time_s_[ii] <= 0.0) continue;  // no drive here
+    // This interface's answers in CAN arbitration order (lower identifier first); stable.
+    int m = 0;
+    for (int f = 0; f < n; ++f) {
+      if (config_.interface[static_cast<std::size_t>(out[static_cast<std::size_t>(f)].drive)] != i) continue;
+      int p = m++;
+      while (p > 0 && out[static_cast<std::size_t>(order[static_cast<std::size_t>(p - 1)])].frame.id >
+                          out[static_cast<std::size_t>(f)].frame.id) {
+        order[static_cast<std::size_t>(p)] = order[static_cast<std::size_t>(p - 1)];
+        --p;
+      }
+      order[static_cast<std::size_t>(p)] = f;
+    }
+    double t = std::max(wire_free_s_[ii], t_sync) + master_time_s_[ii];
+    for (int q = 0; q < m; ++q) {
+      const int f = order[static_cast<std::size_t>(q)];
+      t += frame_time_s_[ii][std::min<std::size_t>(out[static_cast<std::size_t>(f)].frame.len, 8)];
+      end_s[static_cast<std::size_t>(f)] = t;
+    }
+    wire_free_s_[ii] = t;
+    backlog_s_[ii] = std::max(0.0, t - deadline);
+  }
+  int kept = 0;
+  for (int f = 0; f < n; ++f) {
+    const DriveFrame& d = out[static_cast<std::size_t>(f)];
+    if (end_s[static_cast<std::size_t>(f)] > deadline) {
+      ++late_[static_cast<std::size_t>(d.drive)];
+      continue;
+    }
+    if (kept != f) out[static_cast<std::size_t>(kept)] = d;
+    ++kept;
+  }
+  return kept;
 }
 
 // ---- CanDriveServer -------------------------------------------------------------------------
 
+namespace {
+
+// The link of `name` up or down (SIOCSIFFLAGS through any socket; needs CAP_NET_ADMIN). 0 or errno.
+int setLinkUp(int fd, const std::string& name, bool up) noexcept {
+  ifreq ifr{};
+  std::strncpy(ifr.ifr_name, name.c_str(), IFNAMSIZ - 1);
+  if (::ioctl(fd, SIOCGIFFLAGS, &ifr) != 0) return errno;
+  if (up) {
+    ifr.ifr_flags = static_cast<short>(ifr.ifr_flags | IFF_UP);
+  } else {
+    ifr.ifr_flags = static_cast<short>(ifr.ifr_flags & ~IFF_UP);
+  }
+  if (::ioctl(fd, SIOCSIFFLAGS, &ifr) != 0) return errno;
+  return 0;
+}
+
+// The send / receive errors of an interface that is down or gone.
+bool linkErrno(int e) noexcept { return e == ENETDOWN || e == ENODEV || e == ENXIO; }
+
+}  // namespace
+
 CanDriveServer::CanDriveServer(SimulatedDrives& drives, CanDriveServerConfig config)
     : drives_(drives), config_(std::move(config)), side_(config_.drives) {
-  const std::string where = "can drive server: interface " + config_.interface + ": ";
-  fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (fd_ < 0) {
-    const int e = errno;
-    throw std::runtime_error(where + "socket(PF_CAN, SOCK_RAW, CAN_RAW) failed: " + errnoText(e) +
-                             (e == EAFNOSUPPORT ? ": this kernel has no CAN" : ""));
+  n_ports_ = static_cast<int>(config_.interfaces.size());
+  if (n_ports_ < 1 || n_ports_ > kMaxBusInterfaces) {
+    throw std::invalid_argument("can drive server: interfaces: " + std::to_string(n_ports_) + " given, 1.." +
+                                std::to_string(kMaxBusInterfaces) + " allowed");
   }
-  const auto fail = [&](const std::string& what) {
-    const int e = errno;
-    ::close(fd_);
-    fd_ = -1;
-    throw std::runtime_error(where + what + ": " + errnoText(e));
+  for (int j = 0; j < hal::kMaxDrives; ++j) {
+    const int i = config_.drives.interface[static_cast<std::size_t>(j)];
+    if (i >= n_ports_) {
+      throw std::invalid_argument("can drive server: drive " + std::to_string(j) + " on interface " + std::to_string(i) +
+                                  ": only " + std::to_string(n_ports_) + " interfaces given");
+    }
+    ports_[static_cast<std::size_t>(i)].used = true;
+  }
+  const auto closeAll = [this] {
+    for (Port& p : ports_) {
+      if (p.fd >= 0) ::close(p.fd);
+      p.fd = -1;
+    }
   };
-  const unsigned idx = ::if_nametoindex(config_.interface.c_str());
-  if (idx == 0) fail("no such interface (if_nametoindex)");
-  if (config_.fd) {
-    const int on = 1;
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof on) != 0) fail("CAN_RAW_FD_FRAMES");
+  for (int i = 0; i < n_ports_; ++i) {
+    Port& p = ports_[static_cast<std::size_t>(i)];
+    const CanDriveInterface& itf = config_.interfaces[static_cast<std::size_t>(i)];
+    p.name = itf.name;
+    if (!p.used) continue;
+    const std::string where = "can drive server: interface " + itf.name + ": ";
+    p.fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+    if (p.fd < 0) {
+      const int e = errno;
+      closeAll();
+      throw std::runtime_error(where + "socket(PF_CAN, SOCK_RAW, CAN_RAW) failed: " + errnoText(e) +
+                               (e == EAFNOSUPPORT ? ": this kernel has no CAN" : ""));
+    }
+    const auto fail = [&](const std::string& what) {
+      const int e = errno;
+      closeAll();
+      throw std::runtime_error(where + what + ": " + errnoText(e));
+    };
+    const unsigned idx = ::if_nametoindex(itf.name.c_str());
+    if (idx == 0) fail("no such interface (if_nametoindex)");
+    p.ifindex = static_cast<int>(idx);
+    if (itf.fd) {
+      const int on = 1;
+      if (::setsockopt(p.fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof on) != 0) fail("CAN_RAW_FD_FRAMES");
+    }
+    // NMT, SYNC, the RPDO1s of this interface's drives, the master's heartbeat (any node: 0x700..0x77F).
+    std::vector<can_filter> f;
+    const canid_t exact = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
+    f.push_back({c4::kCobNmt, exact});
+    f.push_back({c4::kCobSync, exact});
+    for (int j = 0; j < hal::kMaxDrives; ++j) {
+      if (config_.drives.interface[static_cast<std::size_t>(j)] == i) {
+        f.push_back({c4::kCobRpdo1Base + config_.drives.nodes[static_cast<std::size_t>(j)], exact});
+      }
+    }
+    f.push_back({c4::kCobHeartbeatBase, 0x780u | CAN_EFF_FLAG | CAN_RTR_FLAG});
+    if (::setsockopt(p.fd, SOL_CAN_RAW, CAN_RAW_FILTER, f.data(), static_cast<socklen_t>(f.size() * sizeof(can_filter))) != 0) {
+      fail("CAN_RAW_FILTER");
+    }
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = p.ifindex;
+    if (::bind(p.fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) fail("bind");
+    p.alive = true;
   }
-  // NMT, SYNC, our RPDO1s, the master's heartbeat (any node: 0x700..0x77F).
-  std::vector<can_filter> f;
-  const canid_t exact = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
-  f.push_back({c4::kCobNmt, exact});
-  f.push_back({c4::kCobSync, exact});
-  for (std::uint8_t n : config_.drives.nodes) f.push_back({c4::kCobRpdo1Base + n, exact});
-  f.push_back({c4::kCobHeartbeatBase, 0x780u | CAN_EFF_FLAG | CAN_RTR_FLAG});
-  if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, f.data(), static_cast<socklen_t>(f.size() * sizeof(can_filter))) != 0) {
-    fail("CAN_RAW_FILTER");
+  nmt_.fill(c4::NmtState::kBootUp);
+  heartbeat_stopped_.fill(false);
+  for (const FaultSpec& f : drives_.options().faults) {
+    if (!isBusOnly(f.kind)) continue;
+    bus_faults_.push_back(BusFault{f.kind, f.joint - 1, faultStartCycle(f, drives_.periodSeconds()), false});
   }
-  sockaddr_can addr{};
-  addr.can_family = AF_CAN;
-  addr.can_ifindex = static_cast<int>(idx);
-  if (::bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) fail("bind");
   hal::BusFeedback first;
   drives_.start(first);
   side_.reset(first);
 }
 
 CanDriveServer::~CanDriveServer() {
-  if (fd_ >= 0) ::close(fd_);
+  for (Port& p : ports_) {
+    if (p.set_down && p.fd >= 0) (void)setLinkUp(p.fd, p.name, true);
+    if (p.fd >= 0) ::close(p.fd);
+  }
 }
 
-void CanDriveServer::send(const c4::CanFrame& frame) noexcept {
-  can_frame out{};
-  out.can_id = frame.id;
-  out.len = frame.len;
-  std::memcpy(out.data, frame.data.data(), frame.len);
-  if (::send(fd_, &out, sizeof out, MSG_DONTWAIT) > 0) {
-    ++counters_.frames_sent;
-  } else {
+void CanDriveServer::queue(int interface, const c4::CanFrame& frame) noexcept {
+  Port& p = ports_[static_cast<std::size_t>(interface)];
+  if (!p.alive) {
     ++counters_.tx_dropped;
+    return;
   }
+  if (p.out_n == kBatch) flush(interface);
+  p.out[static_cast<std::size_t>(p.out_n++)] = frame;
+}
+
+void CanDriveServer::flush(int interface) noexcept {
+  Port& p = ports_[static_cast<std::size_t>(interface)];
+  const int n = p.out_n;
+  p.out_n = 0;
+  if (n == 0) return;
+  if (!p.alive) {
+    counters_.tx_dropped += static_cast<std::uint64_t>(n);
+    return;
+  }
+  // One sendmmsg for the whole batch: under UML every system call is a round trip to the host.
+  std::array<can_frame, kBatch> buf{};
+  std::array<iovec, kBatch> iov{};
+  std::array<mmsghdr, kBatch> msg{};
+  for (int i = 0; i < n; ++i) {
+    const auto ii = static_cast<std::size_t>(i);
+    const c4::CanFrame& f = p.out[ii];
+    buf[ii].can_id = f.id;
+    buf[ii].len = std::min<std::uint8_t>(f.len, CAN_MAX_DLEN);
+    std::memcpy(buf[ii].data, f.data.data(), buf[ii].len);
+    iov[ii] = {&buf[ii], sizeof(can_frame)};
+    msg[ii].msg_hdr.msg_iov = &iov[ii];
+    msg[ii].msg_hdr.msg_iovlen = 1;
+  }
+  int sent = 0;
+  while (sent < n) {
+    const int r = ::sendmmsg(p.fd, msg.data() + sent, static_cast<unsigned>(n - sent), MSG_DONTWAIT);
+    if (r > 0) {
+      sent += r;
+      continue;
+    }
+    if (r < 0 && errno == EINTR) continue;
+    const int e = errno;
+    counters_.tx_dropped += static_cast<std::uint64_t>(n - sent);  // ENOBUFS / EAGAIN: not retried
+    if (r < 0 && linkErrno(e)) linkLost(interface);
+    break;
+  }
+  counters_.frames_sent += static_cast<std::uint64_t>(sent);
+}
+
+void CanDriveServer::flushAll() noexcept {
+  for (int i = 0; i < n_ports_; ++i) flush(i);
 }
 
 void CanDriveServer::sendHeartbeats() noexcept {
-  const c4::NmtState s = nmt_ == c4::NmtState::kBootUp ? c4::NmtState::kPreOperational : nmt_;
   c4::CanFrame f;
-  for (std::uint8_t n : config_.drives.nodes) {
-    (void)c4::encodeHeartbeat(n, s, f);
-    send(f);
+  for (int j = 0; j < hal::kMaxDrives; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    if (nmt_[k] == c4::NmtState::kBootUp || heartbeat_stopped_[k]) continue;
+    (void)c4::encodeHeartbeat(config_.drives.nodes[k], nmt_[k], f);
+    queue(config_.drives.interface[k], f);
   }
-  next_heartbeat_ns_ = monotonicNs() + static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);
+  flushAll();
 }
 
-void CanDriveServer::handle(const c4::CanFrame& frame) noexcept {
+bool CanDriveServer::drain(int i) noexcept {
+  Port& p = ports_[static_cast<std::size_t>(i)];
+  for (;;) {
+    // Frames read earlier behind a SYNC first, in order; nothing after this round's SYNC.
+    while (p.held_next < p.held_n) {
+      if (p.sync_pending || !p.alive) return true;
+      handle(i, p.held[static_cast<std::size_t>(p.held_next++)]);
+    }
+    if (p.sync_pending || !p.alive) return true;
+    std::array<canfd_frame, kBatch> in{};
+    std::array<iovec, kBatch> iov{};
+    std::array<mmsghdr, kBatch> msg{};
+    for (std::size_t m = 0; m < static_cast<std::size_t>(kBatch); ++m) {
+      iov[m] = {&in[m], sizeof(canfd_frame)};
+      msg[m].msg_hdr.msg_iov = &iov[m];
+      msg[m].msg_hdr.msg_iovlen = 1;
+    }
+    const int r = ::recvmmsg(p.fd, msg.data(), kBatch, MSG_DONTWAIT, nullptr);
+    if (r < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK) return true;
+      if (errno == EINTR) continue;
+      if (linkErrno(errno)) {
+        linkLost(i);  // the socket's pending error: the interface went down
+        return true;
+      }
+      return false;
+    }
+    p.held_n = 0;
+    p.held_next = 0;
+    for (int m = 0; m < r; ++m) {
+      const auto mm = static_cast<std::size_t>(m);
+      ++counters_.frames_received;
+      const unsigned len = msg[mm].msg_len;
+      if (len != CAN_MTU && len != CANFD_MTU) {
+        ++counters_.bad_frames;
+        continue;
+      }
+      c4::CanFrame& f = p.held[static_cast<std::size_t>(p.held_n++)];
+      f = c4::CanFrame{};
+      f.id = in[mm].can_id;
+      f.len = std::min<std::uint8_t>(in[mm].len, c4::kFdMaxLen);
+      f.fd = len == CANFD_MTU;
+      f.flags = f.fd ? in[mm].flags : 0;
+      std::memcpy(f.data.data(), in[mm].data, f.len);
+    }
+  }
+}
+
+void CanDriveServer::handleNmt(int i, const c4::CanFrame& frame) noexcept {
+  c4::Nmt m;
+  if (c4::decodeNmt(frame, m) != c4::DecodeStatus::kOk) {
+    ++counters_.bad_frames;
+    return;
+  }
+  ++counters_.nmt;
+  std::array<bool, hal::kMaxDrives> target{};
+  bool any = false;
+  for (int j = 0; j < hal::kMaxDrives; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    target[k] = config_.drives.interface[k] == i && (m.node == 0 || config_.drives.nodes[k] == m.node);
+    any = any || target[k];
+  }
+  if (!any) return;
+  c4::CanFrame f;
+  const auto heartbeatNow = [&] {
+    for (int j = 0; j < hal::kMaxDrives; ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      if (!target[k] || heartbeat_stopped_[k]) continue;
+      (void)c4::encodeHeartbeat(config_.drives.nodes[k], nmt_[k], f);
+      queue(i, f);
+    }
+  };
+  switch (m.command) {
+    case c4::NmtCommand::kResetNode:
+    case c4::NmtCommand::kResetCommunication: {
+      if (m.command == c4::NmtCommand::kResetNode) {
+        // The one simulated plant behind every node restarts with its application.
+        hal::BusFeedback first;
+        drives_.start(first);
+        side_.reset(first);
+      }
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        const auto k = static_cast<std::size_t>(j);
+        if (!target[k]) continue;
+        (void)c4::encodeHeartbeat(config_.drives.nodes[k], c4::NmtState::kBootUp, f);
+        queue(i, f);
+        nmt_[k] = c4::NmtState::kPreOperational;
+      }
+      next_heartbeat_ns_ = monotonicNs() + static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);
+      break;
+    }
+    case c4::NmtCommand::kStart: {
+      std::array<bool, hal::kMaxDrives> entered{};
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        const auto k = static_cast<std::size_t>(j);
+        if (!target[k]) continue;
+        entered[k] = nmt_[k] != c4::NmtState::kOperational;
+        nmt_[k] = c4::NmtState::kOperational;
+      }
+      heartbeatNow();  // the state change at once
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        if (!entered[static_cast<std::size_t>(j)]) continue;
+        // Simulated-drive convenience: the current sample once on entering operational, so that
+        // the master has its first feedback without a SYNC (which would step the plant).
+        const int n = side_.currentFrames(frames_, j);
+        for (int q = 0; q < n; ++q) queue(i, frames_[static_cast<std::size_t>(q)].frame);
+      }
+      break;
+    }
+    case c4::NmtCommand::kStop:
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        if (target[static_cast<std::size_t>(j)]) nmt_[static_cast<std::size_t>(j)] = c4::NmtState::kStopped;
+      }
+      nmt_stop_seen_ = true;
+      heartbeatNow();
+      break;
+    case c4::NmtCommand::kEnterPreOperational:
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        if (target[static_cast<std::size_t>(j)]) nmt_[static_cast<std::size_t>(j)] = c4::NmtState::kPreOperational;
+      }
+      heartbeatNow();
+      break;
+  }
+  flush(i);
+}
+
+void CanDriveServer::handle(int i, const c4::CanFrame& frame) noexcept {
   const c4::CobInfo info = c4::classify(frame);
   switch (info.kind) {
-    case c4::FrameKind::kNmt: {
-      c4::Nmt m;
-      if (c4::decodeNmt(frame, m) != c4::DecodeStatus::kOk) break;
-      ++counters_.nmt;
-      // One server serves all six nodes with one NMT state: a command to any of them acts on all.
-      if (m.node != 0 && side_.driveOf(m.node) < 0) return;
-      switch (m.command) {
-        case c4::NmtCommand::kResetNode:
-        case c4::NmtCommand::kResetCommunication: {
-          if (m.command == c4::NmtCommand::kResetNode) {
-            hal::BusFeedback first;
-            drives_.start(first);  // the application restarts too
-            side_.reset(first);
-          }
-          c4::CanFrame f;
-          for (std::uint8_t n : config_.drives.nodes) {
-            (void)c4::encodeHeartbeat(n, c4::NmtState::kBootUp, f);
-            send(f);
-          }
-          nmt_ = c4::NmtState::kPreOperational;
-          next_heartbeat_ns_ = monotonicNs() + static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);
-          return;
-        }
-        case c4::NmtCommand::kStart: {
-          const bool was = nmt_ == c4::NmtState::kOperational;
-          nmt_ = c4::NmtState::kOperational;
-          sendHeartbeats();  // the state change at once
-          if (!was) {
-            // Simulated-drive convenience: the current sample once on entering operational, so
-            // that the master has its first feedback without a SYNC (which would step the plant).
-            const int n = side_.currentFrames(frames_);
-            for (int i = 0; i < n; ++i) send(frames_[static_cast<std::size_t>(i)]);
-          }
-          return;
-        }
-        case c4::NmtCommand::kStop: nmt_ = c4::NmtState::kStopped; sendHeartbeats(); return;
-        case c4::NmtCommand::kEnterPreOperational: nmt_ = c4::NmtState::kPreOperational; sendHeartbeats(); return;
-      }
-      return;
-    }
+    case c4::FrameKind::kNmt: handleNmt(i, frame); return;
     case c4::FrameKind::kSync: {
       c4::Sync s;
       if (c4::decodeSync(frame, s) != c4::DecodeStatus::kOk) break;
-      if (nmt_ != c4::NmtState::kOperational) return;  // PDOs only in operational
-      const std::int64_t t = monotonicNs();
-      if (last_sync_ns_ != 0) sync_interval_.add(t - last_sync_ns_);
-      last_sync_ns_ = t;
-      hal::CycleStatus status = hal::CycleStatus::kOk;
-      const int n = side_.sync(drives_, frames_, status);
-      ++counters_.syncs;
-      if (status == hal::CycleStatus::kBusError) {
-        // The simulated bus is off: say so the way a controller does, with an error frame.
-        can_frame err{};
-        err.can_id = CAN_ERR_FLAG | CAN_ERR_BUSOFF;
-        err.len = CAN_ERR_DLC;
-        if (::send(fd_, &err, sizeof err, MSG_DONTWAIT) > 0) ++counters_.frames_sent;
-        return;
+      // PDOs only in operational: a SYNC counts on an interface with an operational node.
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        const auto k = static_cast<std::size_t>(j);
+        if (config_.drives.interface[k] == i && nmt_[k] == c4::NmtState::kOperational) {
+          ports_[static_cast<std::size_t>(i)].sync_pending = true;
+          return;
+        }
       }
-      for (int i = 0; i < n; ++i) send(frames_[static_cast<std::size_t>(i)]);
       return;
     }
     case c4::FrameKind::kRpdo1: {
-      const int j = side_.driveOf(info.node);
+      const int j = side_.driveOf(i, info.node);
       c4::Rpdo1 r;
       if (j < 0 || c4::decodeRpdo1(frame, info.node, r) != c4::DecodeStatus::kOk) break;
-      if (nmt_ != c4::NmtState::kOperational) return;
+      if (nmt_[static_cast<std::size_t>(j)] != c4::NmtState::kOperational) return;
       side_.latchRpdo(j, r);
       ++counters_.rpdos;
       return;
@@ -343,41 +645,166 @@ void CanDriveServer::handle(const c4::CanFrame& frame) noexcept {
   ++counters_.bad_frames;
 }
 
+bool CanDriveServer::roundComplete() const noexcept {
+  bool any = false;
+  for (int i = 0; i < n_ports_; ++i) {
+    const Port& p = ports_[static_cast<std::size_t>(i)];
+    if (!p.alive) continue;
+    bool operational = false;
+    for (int j = 0; j < hal::kMaxDrives; ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      operational = operational || (config_.drives.interface[k] == i && nmt_[k] == c4::NmtState::kOperational);
+    }
+    if (!operational) continue;
+    if (!p.sync_pending) return false;
+    any = true;
+  }
+  return any;
+}
+
+void CanDriveServer::applyBusFaults(std::int64_t cycle) noexcept {
+  for (BusFault& f : bus_faults_) {
+    if (f.applied || cycle < f.at_cycle) continue;
+    f.applied = true;
+    const auto k = static_cast<std::size_t>(f.drive);
+    const int i = config_.drives.interface[k];
+    switch (f.kind) {
+      case FaultKind::kHeartbeatStop:
+        heartbeat_stopped_[k] = true;
+        ++counters_.heartbeats_stopped;
+        break;
+      case FaultKind::kDriveReset: {
+        // The node resets: its boot-up, then pre-operational (no PDOs) and switch on disabled.
+        c4::CanFrame b;
+        (void)c4::encodeHeartbeat(config_.drives.nodes[k], c4::NmtState::kBootUp, b);
+        queue(i, b);
+        nmt_[k] = c4::NmtState::kPreOperational;
+        side_.resetDrive(f.drive);
+        ++counters_.drive_resets;
+        break;
+      }
+      case FaultKind::kLinkDown: break;  // after this round's answers (syncRound)
+      default: break;
+    }
+  }
+}
+
+void CanDriveServer::setLinkDown(int i) noexcept {
+  Port& p = ports_[static_cast<std::size_t>(i)];
+  if (!p.alive) return;
+  flush(i);
+  const int e = setLinkUp(p.fd, p.name, false);
+  if (e != 0) {
+    ++counters_.link_errors;
+    counters_.link_errno = e;
+    return;
+  }
+  ++counters_.links_set_down;
+  p.set_down = true;
+  linkLost(i);
+}
+
+void CanDriveServer::linkLost(int i) noexcept {
+  Port& p = ports_[static_cast<std::size_t>(i)];
+  if (!p.alive) return;
+  if (!p.set_down) ++counters_.links_lost;
+  p.alive = false;
+  p.sync_pending = false;
+  p.held_n = 0;
+  p.held_next = 0;
+  p.out_n = 0;
+  for (int j = 0; j < hal::kMaxDrives; ++j) {
+    if (config_.drives.interface[static_cast<std::size_t>(j)] == i) side_.loseLink(j);
+  }
+}
+
+void CanDriveServer::syncRound() noexcept {
+  const std::int64_t t = monotonicNs();
+  if (last_sync_ns_ != 0) sync_interval_.add(t - last_sync_ns_);
+  last_sync_ns_ = t;
+  const auto cycle = static_cast<std::int64_t>(drives_.cycleCount());  // the plant cycle this SYNC starts
+  applyBusFaults(cycle);
+  hal::CycleStatus status = hal::CycleStatus::kOk;
+  const int n = side_.sync(drives_, frames_, status);
+  ++counters_.syncs;
+  for (Port& p : ports_) p.sync_pending = false;
+  if (status == hal::CycleStatus::kBusError) {
+    // The simulated bus is off: say so the way a controller does, with an error frame.
+    c4::CanFrame err;
+    err.id = CAN_ERR_FLAG | CAN_ERR_BUSOFF;
+    err.len = CAN_ERR_DLC;
+    for (int i = 0; i < n_ports_; ++i) {
+      if (ports_[static_cast<std::size_t>(i)].alive) queue(i, err);
+    }
+  } else {
+    for (int q = 0; q < n; ++q) {
+      const DriveFrame& d = frames_[static_cast<std::size_t>(q)];
+      const auto k = static_cast<std::size_t>(d.drive);
+      if (nmt_[k] != c4::NmtState::kOperational) continue;  // a reset node sends no PDOs
+      queue(config_.drives.interface[k], d.frame);
+    }
+  }
+  flushAll();
+  std::uint64_t late = 0;
+  for (int j = 0; j < hal::kMaxDrives; ++j) late += side_.lateFrames(j);
+  counters_.late_frames = late;
+  // link_down: after this SYNC's answers have gone out on the other interfaces, so that the
+  // master sees them and the link loss in the same cycle whatever the scheduling.
+  for (const BusFault& f : bus_faults_) {
+    if (f.kind == FaultKind::kLinkDown && f.applied) setLinkDown(config_.drives.interface[static_cast<std::size_t>(f.drive)]);
+  }
+}
+
+bool CanDriveServer::finished() const noexcept {
+  bool any_alive = false;
+  bool all_stopped = true;
+  for (int j = 0; j < hal::kMaxDrives; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    if (!ports_[config_.drives.interface[k]].alive) continue;
+    any_alive = true;
+    all_stopped = all_stopped && nmt_[k] == c4::NmtState::kStopped;
+  }
+  if (!any_alive) return true;  // every interface is down: nothing left to serve
+  return config_.return_on_nmt_stop && nmt_stop_seen_ && all_stopped;
+}
+
 bool CanDriveServer::serve(const std::atomic<bool>& stop) {
-  next_heartbeat_ns_ = monotonicNs() + static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);
+  const auto period_ns = static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);
+  next_heartbeat_ns_ = monotonicNs() + period_ns;
   while (!stop.load(std::memory_order_relaxed)) {
     const std::int64_t now = monotonicNs();
-    if (nmt_ != c4::NmtState::kBootUp && now >= next_heartbeat_ns_) sendHeartbeats();
-    const std::int64_t wait = std::clamp<std::int64_t>(next_heartbeat_ns_ - now, 0, 10'000'000);
-    pollfd p{fd_, POLLIN, 0};
+    if (now >= next_heartbeat_ns_) {
+      sendHeartbeats();
+      next_heartbeat_ns_ = now + period_ns;
+    }
+    std::array<pollfd, kMaxBusInterfaces> pfd{};
+    std::array<int, kMaxBusInterfaces> which{};
+    nfds_t np = 0;
+    bool held = false;
+    for (int i = 0; i < n_ports_; ++i) {
+      const Port& p = ports_[static_cast<std::size_t>(i)];
+      if (!p.alive || p.sync_pending) continue;
+      held = held || p.held_next < p.held_n;
+      pfd[np] = {p.fd, POLLIN, 0};
+      which[np++] = i;
+    }
+    if (np == 0 && finished()) return true;
+    const std::int64_t wait = held ? 0 : std::clamp<std::int64_t>(next_heartbeat_ns_ - now, 0, 10'000'000);
     const timespec ts{0, static_cast<long>(wait)};
-    if (::ppoll(&p, 1, &ts, nullptr) < 0) {
+    if (::ppoll(pfd.data(), np, &ts, nullptr) < 0) {
       if (errno == EINTR) continue;
       return false;
     }
-    for (;;) {
-      canfd_frame in{};
-      const ssize_t r = ::recv(fd_, &in, sizeof in, MSG_DONTWAIT);
-      if (r < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK) break;
-        if (errno == EINTR) continue;
-        return false;
-      }
-      ++counters_.frames_received;
-      c4::CanFrame f;
-      f.id = in.can_id;
-      f.len = std::min<std::uint8_t>(in.len, c4::kFdMaxLen);
-      f.fd = r == CANFD_MTU;
-      f.flags = f.fd ? in.flags : 0;
-      std::memcpy(f.data.data(), in.data, f.len);
-      if (r != CAN_MTU && r != CANFD_MTU) {
-        ++counters_.bad_frames;
-        continue;
-      }
-      handle(f);
-      if (config_.return_on_nmt_stop && nmt_ == c4::NmtState::kStopped) return true;
+    for (nfds_t q = 0; q < np; ++q) {
+      const Port& p = ports_[static_cast<std::size_t>(which[q])];
+      if (pfd[q].revents == 0 && p.held_next >= p.held_n) continue;
+      if (!drain(which[q])) return false;
+    }
+    if (roundComplete()) {
+      syncRound();
       if (config_.max_syncs != 0 && counters_.syncs >= config_.max_syncs) return true;
     }
+    if (finished()) return true;
   }
   return true;
 }
@@ -389,9 +816,9 @@ Cia402LoopbackBus::Cia402LoopbackBus(SimulatedDrives& drives, const Cia402DriveC
 
 void Cia402LoopbackBus::receive(int n) noexcept {
   for (int i = 0; i < n; ++i) {
-    const c4::CanFrame& f = frames_[static_cast<std::size_t>(i)];
+    const c4::CanFrame& f = frames_[static_cast<std::size_t>(i)].frame;
     const c4::CobInfo info = c4::classify(f);
-    const int j = side_.driveOf(info.node);
+    const int j = frames_[static_cast<std::size_t>(i)].drive;
     if (j < 0) continue;
     const auto k = static_cast<std::size_t>(j);
     hal::DriveFeedback& fb = published_.drive[k];

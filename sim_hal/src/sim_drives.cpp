@@ -14,13 +14,6 @@ hal::DriveCommand disabledCommand() { return hal::DriveCommand{0.0, false, false
 // brake on.
 hal::DriveCommand linkLostCommand() { return hal::DriveCommand{0.0, false, false, true}; }
 
-// First control cycle at which a fault is active (its start time is >= at_s).
-std::int64_t faultStartCycle(const FaultSpec& f, double period_s) {
-  if (f.at_cycle >= 0) return f.at_cycle;
-  // The small slack keeps 2.0 s / 1e-4 s at cycle 20000 despite rounding in the division.
-  return static_cast<std::int64_t>(std::ceil(f.at_s / period_s - 1e-9));
-}
-
 }  // namespace
 
 fw::JointVec disturbanceTorque(Disturbance disturbance, double t_s) noexcept {
@@ -65,6 +58,7 @@ void SimulatedDrives::reset(const fw::JointVec& q_rad, const fw::JointVec& qd_ra
   last_received_.fill(disabledCommand());
   silent_cycles_.fill(0);
   fault_latched_.fill(false);
+  latched_code_.fill(hal::emcy::kMotorCommutation);
   prev_fault_reset_.fill(false);
   brake_request_cycles_.fill(0);
   enabled_.fill(false);
@@ -110,12 +104,23 @@ void SimulatedDrives::activateFaults() noexcept {
         t.actuator_dead = true;
         t.reports_fault = true;
         fault_latched_[k] = true;
+        latched_code_[k] = hal::emcy::kMotorCommutation;
         break;
       case FaultKind::kActuatorDeadSilent: t.actuator_dead = true; break;
       case FaultKind::kDriveSilent: t.silent = true; break;
       case FaultKind::kEncoderFrozen: t.encoder_frozen = true; break;
       case FaultKind::kTorqueCapped: t.torque_fraction = spec.torque_fraction; break;
-      case FaultKind::kDriveTrip: fault_latched_[k] = true; break;
+      case FaultKind::kDriveTrip:
+        fault_latched_[k] = true;
+        latched_code_[k] = hal::emcy::kMotorCommutation;
+        break;
+      case FaultKind::kEmcy:
+        fault_latched_[k] = true;
+        latched_code_[k] = spec.error_code;
+        break;
+      case FaultKind::kHeartbeatStop:
+      case FaultKind::kLinkDown:
+      case FaultKind::kDriveReset: break;  // bus-level: the CAN drive server acts on them
       case FaultKind::kDriveNotEnabled: t.refuses_enable = true; break;
       case FaultKind::kBusOff:
         bus_off_ = true;
@@ -215,7 +220,7 @@ void SimulatedDrives::sample(hal::BusFeedback& feedback) noexcept {
     }
     if (fault_latched_[k]) {
       out.statusword = hal::statusword::kStateFault;
-      out.error_code = hal::emcy::kMotorCommutation;
+      out.error_code = latched_code_[k];
     } else {
       out.statusword = enabled_[k] ? hal::statusword::kStateOperationEnabled
                                    : hal::statusword::kStateSwitchOnDisabled;

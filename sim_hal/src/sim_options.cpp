@@ -93,10 +93,37 @@ void validate(const SimOptions& o) {
     if (f.kind == FaultKind::kTorqueCapped && !(f.torque_fraction >= 0.0 && f.torque_fraction < 1.0)) {
       refuse(key + ".torque_fraction", str(f.torque_fraction), "a fraction in [0, 1)");
     }
+    if (f.kind == FaultKind::kEmcy && f.error_code == 0) {
+      refuse(key + ".error_code", "0", "an EMCY error code 0x0001..0xFFFF (0x0000 is 'no error')");
+    }
+    if (f.kind != FaultKind::kEmcy && f.error_code != 0) {
+      refuse(key + ".error_code", std::to_string(f.error_code), "0 unless kind is emcy");
+    }
     const bool dead = f.kind == FaultKind::kActuatorDeadReported || f.kind == FaultKind::kActuatorDeadSilent;
     if (f.frictionless && !dead) {
       refuse(key + ".frictionless", "true", "false unless kind is actuator_dead_reported or actuator_dead_silent");
     }
+  }
+}
+
+std::int64_t faultStartCycle(const FaultSpec& f, double period_s) noexcept {
+  if (f.at_cycle >= 0) return f.at_cycle;
+  // The small slack keeps 2.0 s / 1e-4 s at cycle 20000 despite rounding in the division.
+  return static_cast<std::int64_t>(std::ceil(f.at_s / period_s - 1e-9));
+}
+
+bool isBusOnly(FaultKind kind) noexcept {
+  return kind == FaultKind::kHeartbeatStop || kind == FaultKind::kLinkDown || kind == FaultKind::kDriveReset;
+}
+
+void refuseBusOnlyFaults(const SimOptions& o, const std::string& backend) {
+  for (std::size_t i = 0; i < o.faults.size(); ++i) {
+    if (!isBusOnly(o.faults[i].kind)) continue;
+    throw std::invalid_argument("faults[" + std::to_string(i) + "].kind = " + toString(o.faults[i].kind) +
+                                " is not allowed with " + backend +
+                                ": it exists only on a CAN bus (the drive server, tdvdc drives, backend socketcan); "
+                                "expected one of actuator_dead_reported, actuator_dead_silent, drive_silent, "
+                                "encoder_frozen, torque_capped, drive_trip, drive_not_enabled, bus_off, emcy");
   }
 }
 
@@ -110,6 +137,10 @@ const char* toString(FaultKind kind) {
     case FaultKind::kDriveTrip: return "drive_trip";
     case FaultKind::kDriveNotEnabled: return "drive_not_enabled";
     case FaultKind::kBusOff: return "bus_off";
+    case FaultKind::kEmcy: return "emcy";
+    case FaultKind::kHeartbeatStop: return "heartbeat_stop";
+    case FaultKind::kLinkDown: return "link_down";
+    case FaultKind::kDriveReset: return "drive_reset";
   }
   return "?";
 }

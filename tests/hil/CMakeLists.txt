@@ -56,3 +56,14 @@ add_test(NAME hil_run_over_vcan
          COMMAND ${TDVDC_HIL_RUN} --timeout 500 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan.sh $<TARGET_FILE:tdvdc>
                  ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan 21000)
 set_tests_properties(hil_run_over_vcan PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 560 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# Fault parity (issue 11 "Faults"): every fault kind x joints 4-6 injected in process (codec
+# cia402) and over vcan0 + vcan1 against the drive server (docs/runs/paper_ur10_j5_vcan2.yaml),
+# the first confirmed fault, its cycle and the mode sequence compared; the bus-only kinds
+# checked against the code the master must raise. The table of docs/socketcan.md.
+add_executable(fault_parity fault_parity.cpp)
+target_link_libraries(fault_parity PRIVATE tdvdc_app tdvdc_warnings)
+# Bus-time mode: an over-subscribed configuration goes stale on vcan as on a wire, a feasible one
+# loses nothing; the same in process (docs/socketcan.md, "Bus time").
+add_executable(bus_time_check bus_time_check.cpp)
+target_link_libraries(bus_time_check PRIVATE tdvdc_app tdvdc_warnings)

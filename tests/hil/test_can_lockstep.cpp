@@ -119,7 +119,7 @@ TEST_F(CanLockstep, MasterAndDriveServerMatchTheInProcessCodecCycleByCycle) {
   // (a) the CAN pair: the server thread on vcan0, the master here.
   sim::SimulatedDrives drives_a(model, simOptions());
   drives_a.setInitialState(test::loadedPose(), fw::JointVec::Zero());
-  sim::CanDriveServer server(drives_a, sim::CanDriveServerConfig{"vcan0", false, dcfg, 0.1});
+  sim::CanDriveServer server(drives_a, sim::CanDriveServerConfig{{sim::CanDriveInterface{"vcan0", false}}, dcfg, 0.1});
   std::atomic<bool> stop{false};
   bool served = false;
   std::thread th([&] { served = server.serve(stop); });
@@ -268,7 +268,7 @@ TEST_F(CanLockstep, AnInjectedBusOffErrorFrameGivesBusErrorAndASilentDrivePartia
   silent.at_cycle = 5;
   o.faults = {silent};
   sim::SimulatedDrives drives(model, o);
-  sim::CanDriveServer server(drives, sim::CanDriveServerConfig{"vcan0", false, dcfg, 0.1});
+  sim::CanDriveServer server(drives, sim::CanDriveServerConfig{{sim::CanDriveInterface{"vcan0", false}}, dcfg, 0.1});
   std::atomic<bool> stop{false};
   std::thread th([&] { (void)server.serve(stop); });
   hal::SocketCanConfig cfg = masterConfig(dcfg);

@@ -4,9 +4,12 @@
 //
 //   Cia402DriveSide    the drive side without sockets: each drive's CiA 402 power state machine
 //                      run from the controlword, RPDO1 -> hal::BusCommands, one plant step per
-//                      SYNC, the TPDO1 / TPDO2 / EMCY frames of the new sample.
-//   CanDriveServer     Cia402DriveSide on a raw CAN socket: NMT (boot-up on reset, heartbeats),
-//                      RPDOs latched, one SimulatedDrives::cycle per SYNC (lockstep), TPDOs sent.
+//                      SYNC, the TPDO1 / TPDO2 / EMCY frames of the new sample; optionally the
+//                      wire time vcan does not have (bus-time mode, BusTimeConfig).
+//   CanDriveServer     Cia402DriveSide on raw CAN sockets, one per interface: NMT per node
+//                      (boot-up on reset, heartbeats), RPDOs latched, one SimulatedDrives::cycle
+//                      per SYNC round (the SYNC has arrived on every interface: lockstep), TPDOs
+//                      sent; the bus-level fault kinds (heartbeat_stop, link_down, drive_reset).
 //   Cia402LoopbackBus  a hal::DriveBus: the master's half (DriveCommander, the codec's
 //                      quantisation) and Cia402DriveSide in one process, frames passed in memory
 //                      ("codec: cia402"): what the CAN pair must reproduce bit for bit.
@@ -16,6 +19,7 @@
 #include <atomic>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "tdvdc/hal/cia402_codec.hpp"
 #include "tdvdc/hal/drive_bus.hpp"
@@ -23,10 +27,32 @@
 
 namespace tdvdc::sim {
 
+// As hal::kMaxCanInterfaces (the master's limit), without the SocketCAN header.
+inline constexpr int kMaxBusInterfaces = 4;
+
+// Bus-time mode (issue 11 item 5; docs/socketcan.md, "Bus time"): each interface is a virtual
+// wire at `bitrate_bps`, in simulated time. SYNC k starts at k * period_s; cycle k's master frames
+// (each drive's RPDO1, the SYNC, both heartbeats amortised over their periods) and then the
+// drives' answers (EMCY, TPDO1, TPDO2, by CAN-ID priority) occupy it back to back, each for its
+// worst-case length (hal::budget::classicFrameBits), after whatever the earlier cycles left on
+// it. An answer frame that would end later than one period after its SYNC is not delivered
+// (counted late): on a wire the master would have it too late for this cycle. A feasible bus
+// never has a late frame; an over-subscribed one accumulates a backlog and goes stale.
+struct BusTimeConfig {
+  bool enabled = false;
+  double period_s = 1e-4;
+  double master_heartbeat_s = 0.1;  // 0: none
+  double drive_heartbeat_s = 0.1;   // each drive's; 0: none
+  std::array<std::uint32_t, kMaxBusInterfaces> bitrate_bps{};  // nominal bit/s of each interface used
+};
+
 struct Cia402DriveConfig {
-  // Node-ID of drive j (joint j+1). Default j+1.
+  // Node-ID of drive j (joint j+1). Default j+1. Unique per interface.
   std::array<std::uint8_t, hal::kMaxDrives> nodes{1, 2, 3, 4, 5, 6};
   std::array<hal::cia402::DriveScaling, hal::kMaxDrives> scaling{};
+  // Interface index of drive j (0..kMaxBusInterfaces-1). Default 0.
+  std::array<std::uint8_t, hal::kMaxDrives> interface{};
+  BusTimeConfig bus_time{};
 };
 
 // The statusword a drive in `state` reports (voltage-enabled bit set where the voltage is on):
@@ -38,29 +64,44 @@ struct Cia402DriveConfig {
 // are left to the caller (the simulated drive's fault latch decides them).
 [[nodiscard]] hal::cia402::PowerState nextPowerState(hal::cia402::PowerState state, std::uint16_t controlword) noexcept;
 
+// One frame of the drive side, with the drive (0..5) that sends it.
+struct DriveFrame {
+  hal::cia402::CanFrame frame{};
+  int drive = -1;
+};
+
 class Cia402DriveSide {
  public:
   // Up to EMCY + TPDO1 + TPDO2 per drive per SYNC.
   static constexpr int kMaxFramesPerSync = 3 * hal::kMaxDrives;
-  using Frames = std::array<hal::cia402::CanFrame, kMaxFramesPerSync>;
+  using Frames = std::array<DriveFrame, kMaxFramesPerSync>;
 
-  // Validates the scaling (std::invalid_argument) and the node-IDs.
+  // Validates the scaling (std::invalid_argument), the node-IDs, the interfaces and the bus time.
   explicit Cia402DriveSide(const Cia402DriveConfig& config);
 
-  // Every drive back to switch on disabled, no RPDO received, `sample` (the simulated drives'
-  // feedback after start()) as the current sample.
+  // Every drive back to switch on disabled, its link up, no RPDO received, `sample` (the simulated
+  // drives' feedback after start()) as the current sample; the virtual wires idle.
   void reset(const hal::BusFeedback& sample) noexcept;
   // RPDO1 of a drive: latched until the next SYNC (a synchronous RPDO).
   void latchRpdo(int drive, const hal::cia402::Rpdo1& rpdo) noexcept { rpdo_[static_cast<std::size_t>(drive)] = rpdo; }
-  // Drive j for node-ID `node`, -1 if none.
-  [[nodiscard]] int driveOf(std::uint8_t node) const noexcept;
-  // TPDO1 + TPDO2 of every drive for the current sample (entering operational). Returns the count.
-  int currentFrames(Frames& out) const noexcept;
+  // Drive j with `node` on interface `interface`, -1 if none.
+  [[nodiscard]] int driveOf(int interface, std::uint8_t node) const noexcept;
+  // TPDO1 + TPDO2 of drive j (of every drive: -1) for the current sample (entering operational).
+  // Returns the count.
+  int currentFrames(Frames& out, int drive = -1) const noexcept;
   // A SYNC: each drive's state machine from its latched controlword; torque, brake, fault reset
   // into hal::BusCommands (enable only in operation enabled); ONE SimulatedDrives::cycle; then per
-  // drive that produced a new sample: EMCY (on a change of its error code), TPDO1, TPDO2.
-  // Returns the frame count; `status` the simulated drives' CycleStatus.
+  // drive that produced a new sample: EMCY (on a change of its error code), TPDO1, TPDO2; in
+  // bus-time mode without the frames that miss their window. Returns the frame count; `status`
+  // the simulated drives' CycleStatus.
   int sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus& status) noexcept;
+
+  // Bus-level faults (the drive server's). The node reset: switch on disabled, the RPDO forgotten
+  // (controlword 0, the brake output at its reset value: engaged) until a new one is latched.
+  void resetDrive(int drive) noexcept;
+  // The drive's link is gone (its interface is down): it holds its last RPDO for the simulated
+  // drives' drive_silent_timeout_cycles SYNCs, then zero torque and brake (its own link timeout).
+  void loseLink(int drive) noexcept;
 
   [[nodiscard]] hal::cia402::PowerState state(int drive) const noexcept { return state_[static_cast<std::size_t>(drive)]; }
   [[nodiscard]] std::uint64_t syncs() const noexcept { return syncs_; }
@@ -69,9 +110,15 @@ class Cia402DriveSide {
   [[nodiscard]] std::uint32_t hopsTo(int drive, hal::cia402::PowerState s) const noexcept {
     return hops_[static_cast<std::size_t>(drive)][static_cast<std::size_t>(s)];
   }
+  // Bus-time mode: answer frames not delivered (late), per drive; the backlog of interface i at
+  // the end of the last SYNC (how long after its window its last frame ended, 0 if none) [s].
+  [[nodiscard]] std::uint64_t lateFrames(int drive) const noexcept { return late_[static_cast<std::size_t>(drive)]; }
+  [[nodiscard]] double backlog_s(int interface) const noexcept { return backlog_s_[static_cast<std::size_t>(interface)]; }
 
  private:
   int framesOf(int drive, Frames& out, int n) const noexcept;
+  // Bus-time mode: drops the frames of out[0..n) that miss SYNC k's window; returns the new count.
+  int applyBusTime(std::uint64_t k, Frames& out, int n) noexcept;
 
   Cia402DriveConfig config_;
   std::array<hal::cia402::DriveScale, hal::kMaxDrives> scale_;
@@ -79,39 +126,66 @@ class Cia402DriveSide {
   std::array<hal::cia402::PowerState, hal::kMaxDrives> state_{};
   std::array<std::uint16_t, hal::kMaxDrives> sent_error_{};
   std::array<std::array<std::uint32_t, 9>, hal::kMaxDrives> hops_{};
+  std::array<int, hal::kMaxDrives> link_lost_syncs_{};  // -1: link up; else SYNCs since it was lost
   hal::BusCommands commands_{};
   hal::BusFeedback sample_{};
   std::uint64_t syncs_ = 0;
+  // Bus time: per interface, the master's frames of one cycle [s], when the wire is free [s
+  // since SYNC 0], the frame time per payload length [s]; late frames per drive.
+  std::array<double, kMaxBusInterfaces> master_time_s_{};
+  std::array<double, kMaxBusInterfaces> wire_free_s_{};
+  std::array<double, kMaxBusInterfaces> backlog_s_{};
+  std::array<std::array<double, 9>, kMaxBusInterfaces> frame_time_s_{};
+  std::array<std::uint64_t, hal::kMaxDrives> late_{};
+};
+
+struct CanDriveInterface {
+  std::string name = "vcan0";
+  bool fd = false;  // CAN_RAW_FD_FRAMES on the socket (frames stay classic)
 };
 
 struct CanDriveServerConfig {
-  std::string interface = "vcan0";
-  bool fd = false;                    // CAN_RAW_FD_FRAMES on the socket (frames stay classic)
+  // The interfaces, by index (Cia402DriveConfig::interface); one socket each. An interface
+  // without a drive is not opened.
+  std::vector<CanDriveInterface> interfaces{CanDriveInterface{}};
   Cia402DriveConfig drives{};
-  double heartbeat_period_s = 0.1;    // 0x1017 = 100 ms
-  // serve() returns (true) after the master's NMT stop (000#02 for all nodes or one of ours):
-  // `tdvdc drives` ends with the run it served.
+  double heartbeat_period_s = 0.1;    // 0x1017 = 100 ms (wall clock, as a drive's own timer)
+  // serve() returns (true) once every node on a live interface is stopped by the master's NMT
+  // stop (000#02 for all nodes or ours), or no interface is left: `tdvdc drives` ends with the
+  // run it served.
   bool return_on_nmt_stop = false;
-  // serve() returns (true) after this many SYNCs served (plant steps); 0: no limit.
+  // serve() returns (true) after this many SYNC rounds served (plant steps); 0: no limit.
   std::uint64_t max_syncs = 0;
 };
 
 struct CanDriveServerCounters {
   std::uint64_t frames_received = 0;
   std::uint64_t frames_sent = 0;
-  std::uint64_t tx_dropped = 0;   // ENOBUFS / EAGAIN
+  std::uint64_t tx_dropped = 0;   // ENOBUFS / EAGAIN (or the link down)
   std::uint64_t bad_frames = 0;   // refused by the codec / not for us
-  std::uint64_t syncs = 0;        // SYNCs served (= plant steps)
+  std::uint64_t syncs = 0;        // SYNC rounds served (= plant steps)
   std::uint64_t rpdos = 0;
   std::uint64_t nmt = 0;
   std::uint64_t master_heartbeats = 0;
+  std::uint64_t late_frames = 0;  // bus-time mode: answers not delivered (Cia402DriveSide::lateFrames)
+  // The bus-level faults applied (each once), and a link that could not be set down / up
+  // (errno kept in link_errno).
+  std::uint64_t heartbeats_stopped = 0;
+  std::uint64_t drive_resets = 0;
+  std::uint64_t links_set_down = 0;
+  std::uint64_t link_errors = 0;
+  int link_errno = 0;
+  std::uint64_t links_lost = 0;   // an interface found down (ENETDOWN ...) that we did not set down
 };
 
 class CanDriveServer {
  public:
-  // Opens and binds the socket (std::runtime_error naming the interface and what failed) and
-  // start()s the simulated drives; `drives` must outlive the server and is used by serve() only.
+  // Opens and binds one socket per interface with drives (std::runtime_error naming the interface
+  // and what failed) and start()s the simulated drives; `drives` must outlive the server and is
+  // used by serve() only. The bus-level faults are the drives' options().faults of kind
+  // heartbeat_stop, link_down and drive_reset, each at its start cycle (= SYNC round).
   CanDriveServer(SimulatedDrives& drives, CanDriveServerConfig config);
+  // Sets the interfaces it set down (link_down) up again.
   ~CanDriveServer();
   CanDriveServer(const CanDriveServer&) = delete;
   CanDriveServer& operator=(const CanDriveServer&) = delete;
@@ -123,21 +197,63 @@ class CanDriveServer {
   // Read after serve() returned (or from serve()'s thread).
   [[nodiscard]] const CanDriveServerCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] const Cia402DriveSide& driveSide() const noexcept { return side_; }
-  [[nodiscard]] hal::cia402::NmtState nmtState() const noexcept { return nmt_; }
-  // Time between consecutive SYNCs as they arrive (CLOCK_MONOTONIC): in lockstep the master's
-  // whole cycle (its round trip, controller and this server's plant step).
+  // The NMT state of drive j's node.
+  [[nodiscard]] hal::cia402::NmtState nmtState(int drive = 0) const noexcept { return nmt_[static_cast<std::size_t>(drive)]; }
+  // Time between consecutive SYNC rounds as they complete (CLOCK_MONOTONIC): in lockstep the
+  // master's whole cycle (its round trip, controller and this server's plant step).
   [[nodiscard]] const fw::TimingStats& syncInterval() const noexcept { return sync_interval_; }
 
  private:
-  void send(const hal::cia402::CanFrame& frame) noexcept;
+  static constexpr int kBatch = 32;  // frames per sendmmsg / recvmmsg
+  struct Port {
+    std::string name;
+    int fd = -1;
+    int ifindex = 0;
+    bool used = false;       // has drives: opened
+    bool alive = false;      // opened and its link up
+    bool set_down = false;   // we set it down (link_down): set it up again at the end
+    bool sync_pending = false;
+    // Frames read after this round's SYNC, handled once the round is done.
+    std::array<hal::cia402::CanFrame, kBatch> held{};
+    int held_n = 0;
+    int held_next = 0;
+    // Frames to send (flushed with one sendmmsg).
+    std::array<hal::cia402::CanFrame, kBatch> out{};
+    int out_n = 0;
+  };
+
+  void queue(int interface, const hal::cia402::CanFrame& frame) noexcept;
+  void flush(int interface) noexcept;
+  void flushAll() noexcept;
   void sendHeartbeats() noexcept;
-  void handle(const hal::cia402::CanFrame& frame) noexcept;
+  // false: a socket error other than the link going down.
+  bool drain(int interface) noexcept;
+  void handle(int interface, const hal::cia402::CanFrame& frame) noexcept;
+  void handleNmt(int interface, const hal::cia402::CanFrame& frame) noexcept;
+  // The plant step once every live interface with an operational node has its SYNC.
+  [[nodiscard]] bool roundComplete() const noexcept;
+  void syncRound() noexcept;
+  void applyBusFaults(std::int64_t cycle) noexcept;
+  void setLinkDown(int interface) noexcept;
+  void linkLost(int interface) noexcept;
+  [[nodiscard]] bool finished() const noexcept;
 
   SimulatedDrives& drives_;
   CanDriveServerConfig config_;
   Cia402DriveSide side_;
-  int fd_ = -1;
-  hal::cia402::NmtState nmt_ = hal::cia402::NmtState::kBootUp;
+  std::array<Port, kMaxBusInterfaces> ports_{};
+  int n_ports_ = 0;
+  std::array<hal::cia402::NmtState, hal::kMaxDrives> nmt_{};
+  std::array<bool, hal::kMaxDrives> heartbeat_stopped_{};
+  bool nmt_stop_seen_ = false;
+  // Bus-level faults from the drives' options: kind, drive, start cycle, applied.
+  struct BusFault {
+    FaultKind kind = FaultKind::kHeartbeatStop;
+    int drive = 0;
+    std::int64_t at_cycle = 0;
+    bool applied = false;
+  };
+  std::vector<BusFault> bus_faults_;
   CanDriveServerCounters counters_{};
   Cia402DriveSide::Frames frames_{};
   std::int64_t next_heartbeat_ns_ = 0;
@@ -148,6 +264,7 @@ class CanDriveServer {
 // "codec: cia402" in one process: SimulatedDrives behind the master's DriveCommander and an
 // encode / decode round trip of every frame, with the same freshness rules as hal::SocketCanBus
 // (sequence advances for drives that sent TPDO1 and TPDO2; sample_age_s 0 for a fresh sample).
+// It has no NMT and no heartbeats: the bus-only fault kinds are refused (FirmwareLoop).
 class Cia402LoopbackBus final : public hal::DriveBus {
  public:
   Cia402LoopbackBus(SimulatedDrives& drives, const Cia402DriveConfig& config);

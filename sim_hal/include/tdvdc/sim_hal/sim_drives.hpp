@@ -82,6 +82,7 @@ class SimulatedDrives final : public hal::DriveBus {
   std::array<hal::DriveCommand, fw::kNumJoints> last_received_{};
   std::array<int, fw::kNumJoints> silent_cycles_{};
   std::array<bool, fw::kNumJoints> fault_latched_{};
+  std::array<std::uint16_t, fw::kNumJoints> latched_code_{};  // the EMCY code of the latched fault
   std::array<bool, fw::kNumJoints> prev_fault_reset_{};
   std::array<bool, fw::kNumJoints> enabled_{};
   bool bus_off_ = false;

@@ -29,6 +29,14 @@ enum class FaultKind : std::uint8_t {
                           // no EMCY: it stops powering its actuator and ignores the enable
   kBusOff,                // the whole bus (`joint` is ignored): no frame gets through either way, the
                           // exchange reports kBusError; every drive holds, then brakes on its link timeout
+  kEmcy,                  // the drive sends an EMCY with `error_code` and goes to Fault, disabled,
+                          // latched until a fault-reset edge: drive_trip with a code of its own
+  // Bus-level kinds: only sim::CanDriveServer (`tdvdc drives`) acts on them; the in-process
+  // backends refuse them (refuseBusOnlyFaults) and SimulatedDrives ignores them.
+  kHeartbeatStop,         // the node stops producing heartbeats (70n); its PDOs continue
+  kLinkDown,              // the drive server sets the joint's interface down (SIOCSIFFLAGS)
+  kDriveReset,            // the node resets: boot-up 70n#00, pre-operational, switch on disabled,
+                          // no PDOs, its brake engaged, until the master restarts it
 };
 
 // One injected fault. Times are simulated time from the start of the run; the fault begins at
@@ -39,6 +47,7 @@ struct FaultSpec {
   double at_s = 0.0;
   std::int64_t at_cycle = -1;      // >= 0: schedule by cycle instead of time
   double torque_fraction = 0.5;    // kTorqueCapped only, in [0, 1)
+  std::uint16_t error_code = 0;    // kEmcy only: the EMCY / 0x603F code, 0x0001..0xFFFF
   bool frictionless = false;       // dead actuators only: the joint loses its friction too
 };
 
@@ -87,6 +96,16 @@ struct SimOptions {
 
 // Throws std::invalid_argument naming the option, the value and what is allowed.
 void validate(const SimOptions& options);
+
+// The first control cycle at which `fault` is active: at_cycle, or the first cycle whose start
+// time is >= at_s. Over CAN in lockstep this is the SYNC count (one plant step per SYNC).
+[[nodiscard]] std::int64_t faultStartCycle(const FaultSpec& fault, double period_s) noexcept;
+// True for the kinds that exist only on a CAN bus (heartbeat_stop, link_down, drive_reset).
+[[nodiscard]] bool isBusOnly(FaultKind kind) noexcept;
+// For a backend without a bus (the in-process simulated drives, with or without the codec):
+// throws std::invalid_argument naming faults[i].kind, its value and what is allowed, for the
+// first bus-only kind. `backend` names the backend in the message.
+void refuseBusOnlyFaults(const SimOptions& options, const std::string& backend);
 
 const char* toString(FaultKind kind);
 const char* toString(Integrator integrator);
