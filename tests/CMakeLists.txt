@@ -127,3 +127,7 @@ add_subdirectory(hil)
 tdvdc_test(test_bus_budget test_bus_budget.cpp)
 add_executable(bus_budget_table bus_budget_table.cpp)
 target_link_libraries(bus_budget_table PRIVATE hal tdvdc_warnings)
+
+# The drive side's bus-level fault kinds and bus-time mode without sockets (docs/socketcan.md).
+tdvdc_test(test_drive_faults test_drive_faults.cpp)
+target_link_libraries(test_drive_faults PRIVATE tdvdc_app)

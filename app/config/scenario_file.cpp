@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "config/firmware_file.hpp"
 #include "config/yaml_checked.hpp"
@@ -46,6 +47,23 @@ void readPlant(const YamlField& plant, sim::SimOptions& o) {
   }
 }
 
+// An EMCY error code (CiA 301 / 402), written in hex as the standards do (0x2310) or in decimal.
+std::uint16_t readErrorCode(const YamlField& f) {
+  const std::string t = readString(f);
+  const bool hex = t.size() > 2 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X');
+  std::size_t used = 0;
+  unsigned long v = 0;
+  try {
+    v = std::stoul(hex ? t.substr(2) : t, &used, hex ? 16 : 10);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != (hex ? t.size() - 2 : t.size()) || used == 0 || v < 1 || v > 0xFFFF) {
+    fail(f, "got " + writtenValue(f.node), "an EMCY error code 0x0001..0xFFFF (0x0000 is 'no error'), e.g. 0x2310");
+  }
+  return static_cast<std::uint16_t>(v);
+}
+
 std::vector<sim::FaultSpec> readFaults(const YamlField& faults) {
   std::vector<sim::FaultSpec> out;
   const std::size_t n = requireSequence(faults);
@@ -73,7 +91,7 @@ std::vector<sim::FaultSpec> readFaults(const YamlField& faults) {
       fail(*tf, "torque_fraction given for kind " + kind, "torque_fraction only with kind torque_capped");
     }
     if (s.kind == sim::FaultKind::kEmcy) {
-      s.error_code = static_cast<std::uint16_t>(readInt(requireKey(f, "error_code"), 1, 0xFFFF));
+      s.error_code = readErrorCode(requireKey(f, "error_code"));
     } else if (auto ef = optionalKey(f, "error_code")) {
       fail(*ef, "error_code given for kind " + kind, "error_code only with kind emcy");
     }

@@ -724,6 +724,12 @@ void CanDriveServer::syncRound() noexcept {
   last_sync_ns_ = t;
   const auto cycle = static_cast<std::int64_t>(drives_.cycleCount());  // the plant cycle this SYNC starts
   applyBusFaults(cycle);
+  std::array<bool, kMaxBusInterfaces> going_down{};
+  for (BusFault& f : bus_faults_) {
+    if (f.kind != FaultKind::kLinkDown || !f.applied || f.done) continue;
+    f.done = true;
+    going_down[config_.drives.interface[static_cast<std::size_t>(f.drive)]] = true;
+  }
   hal::CycleStatus status = hal::CycleStatus::kOk;
   const int n = side_.sync(drives_, frames_, status);
   ++counters_.syncs;
@@ -740,18 +746,21 @@ void CanDriveServer::syncRound() noexcept {
     for (int q = 0; q < n; ++q) {
       const DriveFrame& d = frames_[static_cast<std::size_t>(q)];
       const auto k = static_cast<std::size_t>(d.drive);
+      const int i = config_.drives.interface[k];
       if (nmt_[k] != c4::NmtState::kOperational) continue;  // a reset node sends no PDOs
-      queue(config_.drives.interface[k], d.frame);
+      if (going_down[static_cast<std::size_t>(i)]) continue;  // its link is lost at this SYNC
+      queue(i, d.frame);
     }
   }
   flushAll();
   std::uint64_t late = 0;
   for (int j = 0; j < hal::kMaxDrives; ++j) late += side_.lateFrames(j);
   counters_.late_frames = late;
-  // link_down: after this SYNC's answers have gone out on the other interfaces, so that the
-  // master sees them and the link loss in the same cycle whatever the scheduling.
-  for (const BusFault& f : bus_faults_) {
-    if (f.kind == FaultKind::kLinkDown && f.applied) setLinkDown(config_.drives.interface[static_cast<std::size_t>(f.drive)]);
+  // link_down: the interface's drives do not answer this SYNC and its link goes down after the
+  // other interfaces' answers have gone out, so that the master, still waiting for the missing
+  // answers, sees the link loss in this cycle whatever the scheduling.
+  for (int i = 0; i < n_ports_; ++i) {
+    if (going_down[static_cast<std::size_t>(i)]) setLinkDown(i);
   }
 }
 

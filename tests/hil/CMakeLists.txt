@@ -67,3 +67,19 @@ target_link_libraries(fault_parity PRIVATE tdvdc_app tdvdc_warnings)
 # loses nothing; the same in process (docs/socketcan.md, "Bus time").
 add_executable(bus_time_check bus_time_check.cpp)
 target_link_libraries(bus_time_check PRIVATE tdvdc_app tdvdc_warnings)
+
+# The ctests of the three above (label hil, each its own UML boot with 2 or 3 vcans).
+# hil_run_over_vcan2: `tdvdc run` against `tdvdc drives` on vcan0 + vcan1 (joints 1-3, 4-6),
+# 5000 lockstep cycles byte-identical to the in-process codec run (~25 s in the guest).
+add_test(NAME hil_run_over_vcan2
+         COMMAND ${TDVDC_HIL_RUN} --vcan 2 --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan2.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan2 5000)
+set_tests_properties(hil_run_over_vcan2 PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)
+# hil_fault_parity: the kinds x joints 4-6, faults at 0.1 s (cycle 1000), each run 10 cycles past
+# its first confirmed fault (at most 300 past the fault): ~32 runs of ~1000 cycles over vcan.
+add_test(NAME hil_fault_parity
+         COMMAND ${TDVDC_HIL_RUN} --vcan 2 --timeout 560 -- $<TARGET_FILE:fault_parity> ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan2.yaml
+                 --at-s 0.1 --after 10 --max-after 300 --markdown ${CMAKE_CURRENT_BINARY_DIR}/fault_parity.md)
+set_tests_properties(hil_fault_parity PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 600 RESOURCE_LOCK tdvdc_hil_vcan)
+add_test(NAME hil_bus_time COMMAND ${TDVDC_HIL_RUN} --vcan 3 --timeout 200 -- $<TARGET_FILE:bus_time_check> ${TDVDC_DATA_DIR}/runs)
+set_tests_properties(hil_bus_time PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 240 RESOURCE_LOCK tdvdc_hil_vcan)

@@ -252,6 +252,7 @@ class CanDriveServer {
     int drive = 0;
     std::int64_t at_cycle = 0;
     bool applied = false;
+    bool done = false;  // link_down: the link has been set down
   };
   std::vector<BusFault> bus_faults_;
   CanDriveServerCounters counters_{};
