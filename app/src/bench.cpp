@@ -7,19 +7,28 @@
 //   control step: one TD-VDC step with the Cartesian task and IK, fully and underactuated.
 //   wake-up latency: cyclictest at the loop's period and priority (what the OS gives), and our own
 //          loop (`tdvdc run`'s executive, RtCycle and simulated drives) at the same period and
-//          priority, for the same duration, /dev/cpu_dma_latency held at 0 like cyclictest does.
+//          priority, /dev/cpu_dma_latency held at 0 like cyclictest does, alternating in short
+//          windows so that the machine's drift does not set their ratio; pooled and per window.
 //   real-time cycle: read .. telemetry publish, excluding the plant, 10^6 cycles back to back.
 //   telemetry: records dropped by `tdvdc run`'s loop at 10 kHz with the logger writing to disk.
+//   vcan cycle: the SocketCAN master's round trip per cycle over a real vcan against the simulated
+//          drive server, in lockstep (--vcan IFACE; --vcan-only for this group alone, e.g. inside
+//          tests/hil/run_on_vcan.sh); without CAN the key is null and a reason says why.
+#include <linux/can.h>
+#include <net/if.h>
 #include <pthread.h>
+#include <sys/socket.h>
 #include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <atomic>
 #include <thread>
 #include <optional>
 #include <random>
@@ -42,6 +51,8 @@
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
 #include "tdvdc/hal/cia402_codec.hpp"
+#include "tdvdc/hal/socketcan_bus.hpp"
+#include "tdvdc/sim_hal/can_drive_server.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 
 namespace {
@@ -226,7 +237,13 @@ struct OursLatency {
   std::string note;  // scheduling / PM QoS caveats
 };
 
-OursLatency measureOurWakeups(const config::RunConfig& run, double seconds, int period_us, int priority, bool watchdog) {
+// One window of our loop: the raw samples (for pooling) and the caveats.
+struct OursWindow {
+  std::vector<double> us;
+  std::string note;
+};
+
+OursWindow measureOurWakeups(const config::RunConfig& run, double seconds, int period_us, int priority, bool watchdog) {
   config::RunConfig c = run;
   c.scenario.firmware.rt.enforce = false;
   c.scenario.firmware.rt.fifo_priority = priority;
@@ -241,14 +258,12 @@ OursLatency measureOurWakeups(const config::RunConfig& run, double seconds, int 
   ro.print_setup = false;
   ro.watchdog = watchdog;
   const app::RtRunSummary s = app::runRealtime(c, ro);
-  OursLatency out;
+  OursWindow out;
   if (s.rt_setup.find("FAILED  SCHED_FIFO") != std::string::npos) out.note += "SCHED_FIFO refused; ";
   if (s.cpu_dma_latency != "held at 0 us") out.note += "cpu_dma_latency: " + s.cpu_dma_latency + "; ";
   if (s.watchdog_tripped) out.note += "the watchdog tripped (a stall longer than its timeout); ";
-  std::vector<double> us;
-  us.reserve(s.wakeup_samples_ns.size());
-  for (const std::int64_t ns : s.wakeup_samples_ns) us.push_back(std::floor(static_cast<double>(ns) * 1e-3));
-  out.stats = bench::latencyFromSamples(std::move(us));
+  out.us.reserve(s.wakeup_samples_ns.size());
+  for (const std::int64_t ns : s.wakeup_samples_ns) out.us.push_back(std::floor(static_cast<double>(ns) * 1e-3));
   return out;
 }
 
@@ -283,20 +298,29 @@ struct BenchArgs {
   fw::RobotModel plant_model;
   config::Scenario scenario;
   int cycles = 0;
-  double cyclictest_seconds = 0.0;
+  double cyclictest_seconds = 0.0;  // per side, over all windows
+  int wakeup_windows = 0;
   config::RunConfig run_config;
   std::uint64_t rt_cycles = 0;
   double telemetry_seconds = 0.0;
   bool run_cyclictest = false;
   bool keep_telemetry_dir = false;  // --telemetry-dir given
   std::string telemetry_dir;
+  // vcan_cycle_us (benchVcanCycle): the interface, the run file whose bus and drives it uses,
+  // the cycles; asked = --vcan or --vcan-only given (then a missing number is a failure).
+  std::string vcan = "vcan0";
+  std::string vcan_run;
+  std::uint64_t vcan_cycles = 0;
+  bool vcan_asked = false;
+  bool vcan_only = false;
 };
 
 BenchArgs parseArgs(int argc, char** argv) {
   const app::Options opt(std::vector<std::string>(argv + 1, argv + argc),
                          {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles", "--cyclictest-seconds",
-                          "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir"},
-                         {"--json", "--no-cyclictest"});
+                          "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir", "--wakeup-windows",
+                          "--vcan", "--vcan-cycles", "--vcan-run"},
+                         {"--json", "--no-cyclictest", "--vcan-only"});
   BenchArgs args;
   args.json = opt.has("--json");
   args.runs = static_cast<int>(opt.getDouble("--runs", 5, 1, 1000));
@@ -306,12 +330,31 @@ BenchArgs parseArgs(int argc, char** argv) {
   args.scenario = config::loadScenario(opt.get("--scenario", args.data + "/scenarios/paper_ur10_j5.yaml"));
   args.cycles = static_cast<int>(opt.getDouble("--cycles", 20000, 1000, 1e7));
   args.cyclictest_seconds = opt.getDouble("--cyclictest-seconds", 10.0, 0.01, 3600);
+  const double windows = opt.getDouble("--wakeup-windows", 10, 1, 1000);
+  if (windows != std::floor(windows)) {
+    throw app::UsageError("option --wakeup-windows = " + opt.get("--wakeup-windows", "") + ": expected a whole number");
+  }
+  args.wakeup_windows = static_cast<int>(windows);
+  // At least 100 wake-ups per window, so that a window's p99 is a sample and not its max.
+  if (args.cyclictest_seconds / args.wakeup_windows * 1e6 / kLoopPeriod_us < 100.0) {
+    char b[200];
+    std::snprintf(b, sizeof b,
+                  "options --cyclictest-seconds %g / --wakeup-windows %d: a window must hold at least 100 wake-ups of %d us"
+                  " (>= %g s)",
+                  args.cyclictest_seconds, args.wakeup_windows, kLoopPeriod_us, 100 * kLoopPeriod_us * 1e-6);
+    throw app::UsageError(b);
+  }
   args.run_config = config::loadRunConfig(opt.get("--run", args.data + "/runs/paper_ur10_j5_rt.yaml"));
   args.rt_cycles = static_cast<std::uint64_t>(opt.getDouble("--rt-cycles", 1e6, 1000, 1e8));
   args.telemetry_seconds = opt.getDouble("--telemetry-seconds", 60.0, 0.0, 3600);
   args.run_cyclictest = !opt.has("--no-cyclictest");
   args.keep_telemetry_dir = opt.has("--telemetry-dir");
   if (args.keep_telemetry_dir) args.telemetry_dir = opt.get("--telemetry-dir", "");
+  args.vcan = opt.get("--vcan", args.vcan);
+  args.vcan_run = opt.get("--vcan-run", args.data + "/runs/paper_ur10_j5_vcan.yaml");
+  args.vcan_cycles = static_cast<std::uint64_t>(opt.getDouble("--vcan-cycles", 20000, 10, 1e8));
+  args.vcan_only = opt.has("--vcan-only");
+  args.vcan_asked = args.vcan_only || opt.has("--vcan");
   return args;
 }
 
@@ -455,27 +498,90 @@ CycleBench benchRtCycle(const BenchArgs& args) {
   return cyc;
 }
 
-struct WakeupResult {
-  std::optional<bench::LatencyStats> cyclictest;  // empty: skipped or failed
-  OursLatency ours, ours_without_watchdog;
-  bool have_ratio = false;
-  double ratio = 0.0;  // p99 ours / cyclictest
+// One window of the wake-up comparison: each side's figures over that window alone.
+struct WakeupWindow {
+  std::optional<bench::LatencyStats> cyclictest, ours, ours_without_watchdog;
+  bool cyclictest_first = true;  // the order within the window (it alternates)
+  [[nodiscard]] std::optional<double> p99Ratio() const {
+    if (!cyclictest || !ours || !(cyclictest->p99_us > 0.0)) return std::nullopt;
+    return ours->p99_us / cyclictest->p99_us;
+  }
 };
 
-// Wake-up latency: what the OS gives a SCHED_FIFO thread at the loop's period (cyclictest),
-// and our loop at the same period, priority and duration, one after the other.
+struct WakeupResult {
+  double window_s = 0.0;
+  std::vector<WakeupWindow> windows;
+  // Pooled over the windows (all samples together); cyclictest empty: skipped or failed.
+  std::optional<bench::LatencyStats> cyclictest;
+  OursLatency ours, ours_without_watchdog;
+  bool have_ratio = false;
+  double ratio = 0.0;                // p99 ours / cyclictest, of the pooled figures
+  std::vector<double> window_ratios;  // the per-window p99 ratios that exist, in window order
+};
+
+// Wake-up latency: what the OS gives a SCHED_FIFO thread at the loop's period (cyclictest), and
+// our loop at the same period and priority, with and without its watchdog thread. They take turns
+// in short windows (cyclictest, ours, ours without watchdog; the reverse order in every other
+// window), so that a slow drift of the machine's load, which moves two long windows' p99s apart by
+// 10-15 %, falls on both sides alike; the figures are pooled over the windows.
 WakeupResult benchWakeups(const BenchArgs& args) {
   WakeupResult w;
-  std::string cyclictest_error;
-  if (args.run_cyclictest) {
-    w.cyclictest = bench::runCyclictest(args.cyclictest_seconds, kLoopPeriod_us, kLoopPriority, &cyclictest_error);
-    if (!w.cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency: %s\n", cyclictest_error.c_str());
+  w.window_s = args.cyclictest_seconds / args.wakeup_windows;
+  bool cyclictest_ok = args.run_cyclictest;
+  bench::LatencyHistogram cyclictest_pooled;
+  std::vector<double> ours_pooled, without_watchdog_pooled;
+  std::string ours_notes, without_watchdog_notes;
+  auto addNote = [](std::string& notes, const std::string& note) {
+    if (!note.empty() && notes.find(note) == std::string::npos) notes += note;
+  };
+  for (int i = 0; i < args.wakeup_windows; ++i) {
+    WakeupWindow win;
+    win.cyclictest_first = i % 2 == 0;
+    auto cyclictest = [&] {
+      if (!cyclictest_ok) return;
+      std::string error;
+      const std::optional<bench::LatencyHistogram> h =
+          bench::runCyclictestHistogram(w.window_s, kLoopPeriod_us, kLoopPriority, &error);
+      if (!h) {  // missing, refused, cut short: no pooled figure either
+        std::fprintf(stderr, "tdvdc-bench: wake-up latency, window %d: %s\n", i + 1, error.c_str());
+        cyclictest_ok = false;
+        return;
+      }
+      win.cyclictest = bench::latencyFromHistogram(*h, &error);
+      if (!win.cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency, window %d: %s\n", i + 1, error.c_str());
+      bench::addHistogram(cyclictest_pooled, *h);
+    };
+    auto ours = [&](bool watchdog) {
+      OursWindow o = measureOurWakeups(args.run_config, w.window_s, kLoopPeriod_us, kLoopPriority, watchdog);
+      (watchdog ? win.ours : win.ours_without_watchdog) = bench::latencyFromSamples(o.us);
+      std::vector<double>& pooled = watchdog ? ours_pooled : without_watchdog_pooled;
+      pooled.insert(pooled.end(), o.us.begin(), o.us.end());
+      addNote(watchdog ? ours_notes : without_watchdog_notes, o.note);
+    };
+    if (win.cyclictest_first) {
+      cyclictest();
+      ours(true);
+      // The same loop without its watchdog thread (which wakes every period one priority above):
+      // tells the watchdog's share apart from the VM's noise.
+      ours(false);
+    } else {
+      ours(false);
+      ours(true);
+      cyclictest();
+    }
+    if (const std::optional<double> r = win.p99Ratio()) w.window_ratios.push_back(*r);
+    w.windows.push_back(win);
   }
-  w.ours = measureOurWakeups(args.run_config, args.cyclictest_seconds, kLoopPeriod_us, kLoopPriority, true);
+  if (cyclictest_ok) {
+    std::string error;
+    w.cyclictest = bench::latencyFromHistogram(cyclictest_pooled, &error);
+    if (!w.cyclictest) std::fprintf(stderr, "tdvdc-bench: wake-up latency, pooled: %s\n", error.c_str());
+  }
+  w.ours.stats = bench::latencyFromSamples(std::move(ours_pooled));
+  w.ours.note = ours_notes;
+  w.ours_without_watchdog.stats = bench::latencyFromSamples(std::move(without_watchdog_pooled));
+  w.ours_without_watchdog.note = without_watchdog_notes;
   if (!w.ours.note.empty()) std::fprintf(stderr, "tdvdc-bench: our wake-up latency: %s\n", w.ours.note.c_str());
-  // The same loop without its watchdog thread (which wakes every period one priority above):
-  // tells the watchdog's share apart from the VM's noise.
-  w.ours_without_watchdog = measureOurWakeups(args.run_config, args.cyclictest_seconds, kLoopPeriod_us, kLoopPriority, false);
   w.have_ratio = w.cyclictest && w.ours.stats && w.cyclictest->p99_us > 0.0;
   w.ratio = w.have_ratio ? w.ours.stats->p99_us / w.cyclictest->p99_us : 0.0;
   return w;
@@ -546,6 +652,150 @@ Stats benchCodec(const BenchArgs& args) {
   return s;
 }
 
+// ---- vcan_cycle_us: the SocketCAN master's round trip over a real vcan (issue 11) -------------
+
+struct VcanCycleResult {
+  std::optional<Stats> round_trip_us;  // per DriveBus::cycle; empty: not measured (`missing` says why)
+  std::string missing;
+  std::string interface, run;
+  std::uint64_t cycles = 0;
+  double wall_s = 0.0;   // the whole run: controller, round trips, the server's plant steps
+  double start_s = 0.0;  // SocketCanBus::start (NMT reset, boot-ups, first feedback)
+  std::uint64_t partial = 0, bus_error = 0, dropped = 0, late = 0, bad = 0;
+};
+
+// Why this process cannot open a raw CAN socket on `iface`, or "" when it can (cheap: before the
+// simulated drives are built).
+std::string whyNoCan(const std::string& iface) {
+  const int s = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+  if (s < 0) {
+    const int e = errno;
+    return std::string("socket(PF_CAN, SOCK_RAW, CAN_RAW) failed: ") + std::strerror(e) +
+           (e == EAFNOSUPPORT ? " (this kernel has no CAN)" : "") +
+           "; measure it under tests/hil/run_on_vcan.sh -- build/bin/tdvdc-bench --vcan-only --json";
+  }
+  ::close(s);
+  if (::if_nametoindex(iface.c_str()) == 0) {
+    return "no interface " + iface + " (" + std::strerror(errno) + "); tests/hil/run_on_vcan.sh creates vcan0";
+  }
+  return "";
+}
+
+// `tdvdc run`'s loop (FirmwareLoop with the run file's socketcan bus, the controller, fault
+// monitor, mode machine, flight recorder) against `tdvdc drives`' server (sim::CanDriveServer
+// around the same simulated drives) in a thread, both on `iface`, lockstep, `cycles` cycles back
+// to back in simulated time; each DriveBus::cycle (6 RPDO1 + SYNC out, the server's plant step,
+// 12 TPDOs back) timed on the steady clock. Nothing is checked here: the HIL tests do that.
+VcanCycleResult measureVcanCycles(const config::RunConfig& run_in, const std::string& iface, std::uint64_t cycles) {
+  VcanCycleResult out;
+  out.interface = iface;
+  out.run = run_in.source_path;
+  if (run_in.bus.backend != config::BusBackend::kSocketCan || run_in.bus.interfaces.size() != 1) {
+    throw std::runtime_error("--vcan-run " + run_in.source_path + ": needs bus.backend socketcan with one interface");
+  }
+  out.missing = whyNoCan(iface);
+  if (!out.missing.empty()) return out;
+  config::RunConfig run = run_in;
+  run.bus.interfaces[0].name = iface;
+  const std::unique_ptr<sim::SimulatedDrives> drives = app::makeSimulatedDrives(run.scenario, run.controller, true);
+  sim::CanDriveServerConfig sc;
+  sc.interface = iface;
+  sc.fd = run.bus.interfaces[0].fd;
+  sc.drives = app::cia402DriveConfig(run.bus);
+  sc.heartbeat_period_s = run.bus.drive_heartbeat_s;
+  sim::CanDriveServer server(*drives, sc);  // bound before the master resets the nodes
+  std::atomic<bool> stop{false};
+  std::thread th([&] { (void)server.serve(stop); });
+  struct Join {
+    std::atomic<bool>& stop;
+    std::thread& th;
+    ~Join() {
+      stop = true;
+      th.join();
+    }
+  } join{stop, th};
+  app::LoopOptions lo;  // as RtRun builds it (rt_run.cpp)
+  lo.controller = run.controller;
+  lo.bus = run.bus;
+  lo.horizon_s = run.duration_s;
+  lo.fault_handling = fw::FaultHandling::kMonitor;
+  lo.real_time = true;
+  lo.flight_recorder = true;
+  const auto t0 = Clock::now();
+  app::FirmwareLoop fl(run.scenario, lo);  // starts the bus: boot-up, NMT start, first feedback
+  out.start_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  hal::ControlLoop& loop = fl.loop();
+  std::vector<double> us;
+  us.reserve(cycles);
+  const double T = run.scenario.firmware.period_s;
+  const auto w0 = Clock::now();
+  for (std::uint64_t k = 0; k < cycles; ++k) {
+    loop.read();
+    loop.estimate(static_cast<double>(k) * T, T);
+    loop.control();
+    loop.monitor();
+    const auto c0 = Clock::now();
+    (void)loop.write();
+    us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - c0).count());
+  }
+  out.wall_s = std::chrono::duration<double>(Clock::now() - w0).count();
+  out.cycles = cycles;
+  out.round_trip_us = stats(us);
+  if (const auto* bus = dynamic_cast<const hal::SocketCanBus*>(&fl.bus())) {
+    out.partial = bus->stats().partial_cycles;
+    out.bus_error = bus->stats().bus_error_cycles;
+    out.dropped = bus->counters(0).tx_dropped;
+    out.late = bus->counters(0).rx_late;
+    out.bad = bus->counters(0).bad_frames;
+  }
+  return out;
+}
+
+VcanCycleResult benchVcanCycle(const BenchArgs& args) {
+  VcanCycleResult v;
+  try {
+    v = measureVcanCycles(config::loadRunConfig(args.vcan_run), args.vcan, args.vcan_cycles);
+  } catch (const std::exception& e) {
+    v.round_trip_us.reset();
+    v.missing = e.what();
+  }
+  if (!args.json) {
+    if (v.round_trip_us) {
+      const Stats& s = *v.round_trip_us;
+      std::printf("SocketCAN master over %s, lockstep against the simulated drive server (%s), %llu cycles: round trip "
+                  "[us] median %.0f p99 %.0f max %.0f; wall %.1f s (start %.3f s); %llu partial, %llu bus-error "
+                  "cycles, %llu dropped, %llu late, %llu bad frames\n",
+                  v.interface.c_str(), v.run.c_str(), static_cast<unsigned long long>(v.cycles), s.median, s.p99, s.max,
+                  v.wall_s, v.start_s, static_cast<unsigned long long>(v.partial),
+                  static_cast<unsigned long long>(v.bus_error), static_cast<unsigned long long>(v.dropped),
+                  static_cast<unsigned long long>(v.late), static_cast<unsigned long long>(v.bad));
+    } else {
+      std::printf("SocketCAN round trip over %s: not measured: %s\n", v.interface.c_str(), v.missing.c_str());
+    }
+  }
+  return v;
+}
+
+// {"median", "p99", "max", "cycles", "wall_s", ...}, or null when not measured (the reason is the
+// key vcan_cycle_us_missing).
+app::Json json(const VcanCycleResult& v) {
+  if (!v.round_trip_us) return nullptr;
+  const Stats& s = *v.round_trip_us;
+  return {{"median", app::jsonNumber(s.median)},
+          {"p99", app::jsonNumber(s.p99)},
+          {"max", app::jsonNumber(s.max)},
+          {"cycles", v.cycles},
+          {"wall_s", app::jsonNumber(v.wall_s)},
+          {"start_s", app::jsonNumber(v.start_s)},
+          {"interface", v.interface},
+          {"partial_cycles", v.partial},
+          {"bus_error_cycles", v.bus_error},
+          {"tx_dropped", v.dropped},
+          {"rx_late", v.late},
+          {"bad_frames", v.bad}};
+}
+app::Json jsonMissing(const VcanCycleResult& v) { return v.round_trip_us ? app::Json(nullptr) : app::Json(v.missing); }
+
 struct BenchResults {
   Stats codec;
   ControlStepResult step;
@@ -555,7 +805,30 @@ struct BenchResults {
   CycleBench cycle;
   WakeupResult wakeup;
   std::optional<app::RtRunSummary> telemetry;
+  VcanCycleResult vcan;
 };
+
+// The windows of the wake-up comparison: their count and length, the spread of the per-window
+// p99 ratios, and each window's figures.
+app::Json jsonWindows(const WakeupResult& w) {
+  using app::jsonNumber;
+  app::Json per_window = app::Json::array();
+  for (const WakeupWindow& win : w.windows) {
+    const std::optional<double> r = win.p99Ratio();
+    per_window.push_back({{"cyclictest_first", win.cyclictest_first},
+                          {"cyclictest", json(win.cyclictest)},
+                          {"ours", json(win.ours)},
+                          {"ours_without_watchdog", json(win.ours_without_watchdog)},
+                          {"p99_ratio", r ? jsonNumber(*r) : app::Json(nullptr)}});
+  }
+  const bool any = !w.window_ratios.empty();
+  return {{"count", w.windows.size()},
+          {"seconds", jsonNumber(w.window_s)},
+          {"p99_ratio_median", any ? jsonNumber(median(w.window_ratios)) : app::Json(nullptr)},
+          {"p99_ratio_min", any ? jsonNumber(*std::min_element(w.window_ratios.begin(), w.window_ratios.end())) : app::Json(nullptr)},
+          {"p99_ratio_max", any ? jsonNumber(*std::max_element(w.window_ratios.begin(), w.window_ratios.end())) : app::Json(nullptr)},
+          {"per_window", per_window}};
+}
 
 // --json: every figure on one line.
 void printJson(const BenchResults& r) {
@@ -570,11 +843,14 @@ void printJson(const BenchResults& r) {
         {"kdl", jsonNumber(median(r.peers.kdl))}}},
       {"cycle_us", json(r.cycle.excl_plant_us)},
       {"can_codec_us", json(r.codec)},
+      {"vcan_cycle_us", json(r.vcan)},
+      {"vcan_cycle_us_missing", jsonMissing(r.vcan)},
       {"wakeup_latency_us",
        {{"ours", json(r.wakeup.ours.stats)},
         {"cyclictest", json(r.wakeup.cyclictest)},
         {"ours_without_watchdog", json(r.wakeup.ours_without_watchdog.stats)}}},
       {"wakeup_p99_ratio", r.wakeup.have_ratio ? jsonNumber(r.wakeup.ratio) : app::Json(nullptr)},
+      {"wakeup_windows", jsonWindows(r.wakeup)},
       {"telemetry_dropped", r.telemetry ? app::Json(r.telemetry->telemetry_dropped) : app::Json(nullptr)},
       {"tdvdc_step_us",
        {{"fully_actuated", jsonNumber(median(r.step.steps.ctl_full_us))},
@@ -591,8 +867,29 @@ void printJson(const BenchResults& r) {
 // Text: the groups measured last (wake-up latency, telemetry), the others printed as they went.
 void printWakeupAndTelemetryText(const BenchArgs& args, const BenchResults& r) {
   const WakeupResult& w = r.wakeup;
+  auto cell = [](const std::optional<bench::LatencyStats>& s) {
+    char b[48];
+    if (s) {
+      std::snprintf(b, sizeof b, "%4.0f %4.0f %6.0f", s->p50_us, s->p99_us, s->max_us);
+    } else {
+      std::snprintf(b, sizeof b, "%16s", "-");
+    }
+    return std::string(b);
+  };
+  std::printf("wake-up latency [us], SCHED_FIFO %d, period %d us, %zu windows of %.2f s taking turns (cyclictest,"
+              " ours, ours without watchdog; reversed every other window):\n",
+              kLoopPriority, kLoopPeriod_us, w.windows.size(), w.window_s);
+  std::printf("  window   cyclictest p50 p99 max    ours p50 p99 max    w/o watchdog p50 p99 max   p99 ours/cyclictest\n");
+  for (std::size_t i = 0; i < w.windows.size(); ++i) {
+    const WakeupWindow& win = w.windows[i];
+    const std::optional<double> ratio = win.p99Ratio();
+    char rb[16] = "-";
+    if (ratio) std::snprintf(rb, sizeof rb, "%.2f", *ratio);
+    std::printf("  %6zu   %s    %s    %s   %s\n", i + 1, cell(win.cyclictest).c_str(), cell(win.ours).c_str(),
+                cell(win.ours_without_watchdog).c_str(), rb);
+  }
   if (w.cyclictest) {
-    std::printf("wake-up latency [us], cyclictest, SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f p99 %.0f"
+    std::printf("wake-up latency [us], cyclictest, SCHED_FIFO %d, period %d us, %ld wake-ups (pooled): p50 %.0f p99 %.0f"
                 " max %.0f\n",
                 kLoopPriority, kLoopPeriod_us, w.cyclictest->samples, w.cyclictest->p50_us, w.cyclictest->p99_us,
                 w.cyclictest->max_us);
@@ -600,17 +897,22 @@ void printWakeupAndTelemetryText(const BenchArgs& args, const BenchResults& r) {
     std::printf("wake-up latency, cyclictest: skipped (--no-cyclictest)\n");
   }
   if (w.ours.stats) {
-    std::printf("wake-up latency [us], ours (tdvdc run loop), SCHED_FIFO %d, period %d us, %ld wake-ups: p50 %.0f"
+    std::printf("wake-up latency [us], ours (tdvdc run loop), SCHED_FIFO %d, period %d us, %ld wake-ups (pooled): p50 %.0f"
                 " p99 %.0f max %.0f\n",
                 kLoopPriority, kLoopPeriod_us, w.ours.stats->samples, w.ours.stats->p50_us, w.ours.stats->p99_us,
                 w.ours.stats->max_us);
   }
   if (w.ours_without_watchdog.stats) {
     const bench::LatencyStats& s = *w.ours_without_watchdog.stats;
-    std::printf("wake-up latency [us], ours without its watchdog thread, %ld wake-ups: p50 %.0f p99 %.0f max %.0f\n",
+    std::printf("wake-up latency [us], ours without its watchdog thread, %ld wake-ups (pooled): p50 %.0f p99 %.0f max %.0f\n",
                 s.samples, s.p50_us, s.p99_us, s.max_us);
   }
-  if (w.have_ratio) std::printf("  ratio of p99s: ours / cyclictest = %.2f\n", w.ratio);
+  if (w.have_ratio) std::printf("  ratio of pooled p99s: ours / cyclictest = %.2f\n", w.ratio);
+  if (!w.window_ratios.empty()) {
+    std::printf("  per-window p99 ratios: median %.2f, min %.2f, max %.2f over %zu windows\n", median(w.window_ratios),
+                *std::min_element(w.window_ratios.begin(), w.window_ratios.end()),
+                *std::max_element(w.window_ratios.begin(), w.window_ratios.end()), w.window_ratios.size());
+  }
   if (const auto& tele = r.telemetry) {
     std::printf("telemetry over %.0f s at %.0f Hz, logger writing CSV + tdlog: pushed %llu, dropped %llu, written %llu"
                 " (%.0f MB), %llu overruns\n",
@@ -622,11 +924,23 @@ void printWakeupAndTelemetryText(const BenchArgs& args, const BenchResults& r) {
   }
 }
 
+// --vcan-only: the vcan group alone (inside User-mode Linux the others would take minutes and
+// measure UML, not the controller). 1 when not measured.
+int vcanOnly(const BenchArgs& args) {
+  const VcanCycleResult v = benchVcanCycle(args);
+  if (args.json) {
+    const app::Json j = {{"vcan_cycle_us", json(v)}, {"vcan_cycle_us_missing", jsonMissing(v)}};
+    std::fputs(app::jsonText(j, -1).c_str(), stdout);
+  }
+  return v.round_trip_us ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
     const BenchArgs args = parseArgs(argc, argv);
+    if (args.vcan_only) return vcanOnly(args);
     BenchResults r;
     r.step = benchControlStep(args);
     r.rtf_median = benchPlant(args);
@@ -636,16 +950,18 @@ int main(int argc, char** argv) {
     r.cycle = benchRtCycle(args);
     r.wakeup = benchWakeups(args);
     r.telemetry = benchTelemetry(args);
+    r.vcan = benchVcanCycle(args);
     if (args.json) {
       printJson(r);
     } else {
       printWakeupAndTelemetryText(args, r);
     }
     if (r.wakeup.have_ratio && args.json) {
-      std::fprintf(stderr, "tdvdc-bench: wake-up p99 ours / cyclictest = %.2f\n", r.wakeup.ratio);
+      std::fprintf(stderr, "tdvdc-bench: wake-up p99 ours / cyclictest = %.2f (pooled over %zu windows of %.2f s)\n",
+                   r.wakeup.ratio, r.wakeup.windows.size(), r.wakeup.window_s);
     }
     // Asked for and not measured is a failure (the other figures are printed all the same).
-    return args.run_cyclictest && !r.wakeup.cyclictest ? 1 : 0;
+    return (args.run_cyclictest && !r.wakeup.cyclictest) || (args.vcan_asked && !r.vcan.round_trip_us) ? 1 : 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tdvdc-bench: %s\n", e.what());
     return 1;

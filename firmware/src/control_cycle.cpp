@@ -1,5 +1,9 @@
 #include "tdvdc/firmware/control_cycle.hpp"
 
+#include "tdvdc/firmware/dynamics.hpp"
+
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "tdvdc/firmware/filters.hpp"
@@ -50,8 +54,13 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
   rejoin_pending_ = false;
   fault_reset_pending_ = false;
   first_fault_ = {};
+  warnings_ = 0;
   infeasible_reason_ = InfeasibleReason::kNone;
   record_ = {};
+  last_tau_Nm_.setZero();
+  trusted_qd_rad_s_.setZero();
+  predicted_qd_rad_s_.setZero();
+  held_open_loop_ = kNoJoints;
 }
 
 void ControlCycle::forcePassive(JointMask passive) noexcept { forced_ = static_cast<JointMask>(forced_ | passive); }
@@ -61,6 +70,7 @@ bool ControlCycle::operatorReset(JointMask rejoin) noexcept {
   monitor_->reset();
   stopping_ = false;
   first_fault_ = {};
+  warnings_ = 0;
   infeasible_reason_ = InfeasibleReason::kNone;
   rejoin_pending_ = true;
   fault_reset_pending_ = true;
@@ -81,6 +91,9 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
     q_[j] = drive[k].position_rad;
     const double v = drive[k].velocity_rad_s;
     qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
+    // What the encoder said last while it was still moving (a frozen or silent one repeats itself).
+    if (cycle_ == 0 || q_[j] != prev_q_rad_[j]) trusted_qd_rad_s_[j] = qd_[j];
+    prev_q_rad_[j] = q_[j];
   }
   if ((forced_ & ~passive_) != 0) applyPassive(static_cast<JointMask>(passive_ | forced_));
   if (rejoin_pending_) {
@@ -130,6 +143,7 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
   cmd.fault_reset = fault_reset_pending_ ? kAll : kNoJoints;
   fault_reset_pending_ = false;
   int n = 0;
+  int hard_events = 0;
   if (monitor_ != nullptr) {
     // Drives switched off by the last decision (a stop, the latch) get no torque and are not
     // judged on their actuators: they are not supposed to deliver anything.
@@ -153,7 +167,18 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     for (int i = 0; extra_events != nullptr && i < extra_count && n < kMaxEvents; ++i) {
       events_[static_cast<std::size_t>(n++)] = extra_events[i];
     }
-    if (n > 0 && first_fault_.code == FaultCode::kNone) first_fault_ = events_[0];
+    // A warning (e.g. a CAN controller's error-passive) is reported, counted and passed on, but it
+    // is not "the fault": it must not take the first-fault slot or spend the flight recorder's
+    // one freeze, which belong to the hard fault that changes the mode.
+    for (int i = 0; i < n; ++i) {
+      const FaultEvent& e = events_[static_cast<std::size_t>(i)];
+      if (faultSeverity(e.code) == Severity::kHard) {
+        ++hard_events;
+        if (first_fault_.code == FaultCode::kNone) first_fault_ = e;
+      } else {
+        ++warnings_;
+      }
+    }
     feasibility_.t_s = t_s_;
     feasibility_.last = InfeasibleReason::kNone;
     decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
@@ -187,15 +212,52 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     cmd.enable = kNoJoints;
     cmd.brake = kAll;
   }
+  if (monitor_ != nullptr && !drives_off) holdUnobservable(cmd);
   for (int j = 0; j < kNumJoints; ++j) {
     if (!inMask(cmd.enable, j)) cmd.tau_Nm[j] = 0.0;  // zero torque where the drive is off, this cycle
+    if (inMask(cmd.enable, j) && !inMask(passive_, j)) last_tau_Nm_[j] = cmd.tau_Nm[j];
   }
   fillRecord(cmd);
   if (recorder_ != nullptr) {
     recorder_->record(record_);
-    if (n > 0) recorder_->freeze(params_.flight_post_trigger_records);  // a no-op while one is pending
+    if (hard_events > 0) recorder_->freeze(params_.flight_post_trigger_records);  // a no-op while one is pending
   }
   ++cycle_;
+}
+
+void ControlCycle::holdUnobservable(CycleCommands& cmd) noexcept {
+  const auto held = static_cast<JointMask>(decision_.holding & passive_);
+  if (held == kNoJoints) {
+    held_open_loop_ = kNoJoints;
+    return;
+  }
+  if (params_.holding_model == nullptr) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (inMask(held, j)) cmd.tau_Nm[j] = last_tau_Nm_[j];
+    }
+    return;
+  }
+  const ControlModel& m = *params_.holding_model;
+  gravityTorques(m.chain(), q_, gravity_Nm_);
+  massMatrix(m.chain(), q_, mass_kgm2_);
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (!inMask(held, j)) continue;
+    if (!inMask(held_open_loop_, j)) predicted_qd_rad_s_[j] = trusted_qd_rad_s_[j];  // the hand-over starts
+    // Brake at the torque limit (less gravity's share) until the model says the joint is at rest;
+    // the last cycle's deceleration is cut to what is left, so the prediction ends at zero.
+    const double v = predicted_qd_rad_s_[j];
+    const double limit_Nm = m.model().limits[static_cast<std::size_t>(j)].torque_max_Nm;
+    const double inertia = mass_kgm2_(j, j);
+    double tau = gravity_Nm_[j];
+    if (v != 0.0 && inertia > 0.0 && limit_Nm > std::abs(tau)) {
+      const double a_max = (limit_Nm - std::abs(tau)) / inertia;
+      const double a = std::min(a_max, std::abs(v) / params_.period_s);
+      tau -= std::copysign(a * inertia, v);
+      predicted_qd_rad_s_[j] = std::abs(v) <= a * params_.period_s ? 0.0 : v - std::copysign(a * params_.period_s, v);
+    }
+    cmd.tau_Nm[j] = tau;
+  }
+  held_open_loop_ = held;
 }
 
 void ControlCycle::fillRecord(const CycleCommands& cmd) noexcept {

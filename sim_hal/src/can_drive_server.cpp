@@ -341,6 +341,7 @@ bool linkErrno(int e) noexcept { return e == ENETDOWN || e == ENODEV || e == ENX
 
 CanDriveServer::CanDriveServer(SimulatedDrives& drives, CanDriveServerConfig config)
     : drives_(drives), config_(std::move(config)), side_(config_.drives) {
+  if (config_.interfaces.empty()) config_.interfaces.push_back(CanDriveInterface{config_.interface, config_.fd});
   n_ports_ = static_cast<int>(config_.interfaces.size());
   if (n_ports_ < 1 || n_ports_ > kMaxBusInterfaces) {
     throw std::invalid_argument("can drive server: interfaces: " + std::to_string(n_ports_) + " given, 1.." +

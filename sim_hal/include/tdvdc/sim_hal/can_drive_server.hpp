@@ -145,9 +145,10 @@ struct CanDriveInterface {
 };
 
 struct CanDriveServerConfig {
-  // The interfaces, by index (Cia402DriveConfig::interface); one socket each. An interface
-  // without a drive is not opened.
-  std::vector<CanDriveInterface> interfaces{CanDriveInterface{}};
+  // One interface (all drives on interface 0): its name and CAN FD; used when `interfaces` is
+  // empty.
+  std::string interface = "vcan0";
+  bool fd = false;                    // CAN_RAW_FD_FRAMES on the socket (frames stay classic)
   Cia402DriveConfig drives{};
   double heartbeat_period_s = 0.1;    // 0x1017 = 100 ms (wall clock, as a drive's own timer)
   // serve() returns (true) once every node on a live interface is stopped by the master's NMT
@@ -156,6 +157,9 @@ struct CanDriveServerConfig {
   bool return_on_nmt_stop = false;
   // serve() returns (true) after this many SYNC rounds served (plant steps); 0: no limit.
   std::uint64_t max_syncs = 0;
+  // Several interfaces, by index (Cia402DriveConfig::interface); one socket each, an interface
+  // without a drive is not opened. Empty: {interface, fd}.
+  std::vector<CanDriveInterface> interfaces{};
 };
 
 struct CanDriveServerCounters {
