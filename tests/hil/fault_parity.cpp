@@ -13,7 +13,8 @@
 // "The fault parity table".
 //
 // usage: fault_parity RUNFILE [--joints 4,5,6] [--kinds k1,k2|all] [--at-s 0.3] [--after 30]
-//                     [--max-after 3000] [--detector-d] [--in-process-only] [--markdown FILE]
+//                     [--max-after 3000] [--max-after-heartbeat 10000] [--detector-d]
+//                     [--in-process-only] [--markdown FILE]
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -85,7 +86,7 @@ std::string codeText(const Outcome& o) {
 int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: %s RUNFILE [--joints 4,5,6] [--kinds k1,k2|all] [--at-s 0.3] [--after 30] "
-                         "[--max-after 3000] [--detector-d] [--in-process-only] [--markdown FILE]\n", argv[0]);
+                         "[--max-after 3000] [--max-after-heartbeat 10000] [--detector-d] [--in-process-only] [--markdown FILE]\n", argv[0]);
     return 2;
   }
   const std::string run_file = argv[1];
@@ -96,6 +97,9 @@ int main(int argc, char** argv) {
   double at_s = 0.3;
   long after = 30;
   long max_after = 3000;
+  // The master judges heartbeats by the wall clock (bus.heartbeat.consumer_timeout_s): in
+  // lockstep under UML that is hundreds of cycles.
+  long max_after_heartbeat = 10000;
   bool in_process_only = false;
   bool detector_d = false;
   std::string markdown;
@@ -117,6 +121,8 @@ int main(int argc, char** argv) {
       after = std::stol(value());
     } else if (k == "--max-after") {
       max_after = std::stol(value());
+    } else if (k == "--max-after-heartbeat") {
+      max_after_heartbeat = std::stol(value());
     } else if (k == "--detector-d") {
       detector_d = true;
     } else if (k == "--in-process-only") {
@@ -177,7 +183,7 @@ int main(int argc, char** argv) {
     if (k.kind == sim::FaultKind::kTorqueCapped) f.torque_fraction = 0.3;
     if (k.kind == sim::FaultKind::kEmcy) f.error_code = 0x2310;  // CiA 402: continuous over-current
     c.scenario.experiment.faults = {f};
-    const long limit = fault_cycle + max_after;
+    const long limit = fault_cycle + (k.kind == sim::FaultKind::kHeartbeatStop ? max_after_heartbeat : max_after);
     const bool bus_only = sim::isBusOnly(k.kind);
     long n_bus = limit;
     long after_bus = after;
