@@ -308,5 +308,37 @@ TEST(DriveSide, ANodeResetAndALostLinkActOnTheSimulatedDrive) {
   EXPECT_NEAR(drives.truth()[4].delivered_torque_Nm, 1.0, 1e-12);
 }
 
+TEST(LoopbackBus, ASimulatedBusOffIsBusOffOnEveryJointOnceAsTheMasterReadsTheErrorFrame) {
+  sim::SimOptions o = sim::SimOptions::ideal();
+  o.transport_delay_cycles = 1;
+  sim::FaultSpec f;
+  f.kind = sim::FaultKind::kBusOff;
+  f.at_cycle = 3;
+  o.faults = {f};
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  drives.setInitialState(test::loadedPose(), fw::JointVec::Zero());
+  sim::Cia402LoopbackBus bus(drives, sideConfig({0, 0, 0, 1, 1, 1}, 0, 1e-4));
+  hal::BusFeedback fb;
+  bus.start(fb);
+  hal::BusCommands c;
+  std::array<fw::FaultEvent, 16> ev{};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(bus.cycle(c, fb), hal::CycleStatus::kOk) << k;
+    EXPECT_EQ(bus.takeEvents(ev.data(), 16), 0);
+  }
+  EXPECT_EQ(bus.cycle(c, fb), hal::CycleStatus::kPartial);  // cycle 3: no answer, not kBusError
+  ASSERT_EQ(bus.takeEvents(ev.data(), 4), 4);                 // capacity short: the rest wait
+  ASSERT_EQ(bus.takeEvents(ev.data() + 4, 12), 2);
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_EQ(ev[static_cast<std::size_t>(j)].code, fw::FaultCode::kBusOff);
+    EXPECT_EQ(ev[static_cast<std::size_t>(j)].joint, j);
+    EXPECT_EQ(ev[static_cast<std::size_t>(j)].cycle, 4u);  // the 4th cycle(), as SocketCanBus counts
+  }
+  for (int k = 0; k < 5; ++k) {
+    EXPECT_EQ(bus.cycle(c, fb), hal::CycleStatus::kPartial);
+    EXPECT_EQ(bus.takeEvents(ev.data(), 16), 0) << "once per outage";
+  }
+}
+
 }  // namespace
 }  // namespace tdvdc

@@ -16,7 +16,9 @@ bus:
   reply_timeout_s: 0.2
   layout: classic
   boot_timeout_s: 5.0
-  heartbeat: {master_period_s: 0.1, drive_period_s: 0.1, consumer_timeout_s: 0.3}
+  # The master judges the drives' heartbeats by the wall clock: generous for UML's stalls, as in
+  # paper_ur10_j5_vcan.yaml (docs/socketcan.md, "Faults the master finds").
+  heartbeat: {master_period_s: 0.1, drive_period_s: 0.1, consumer_timeout_s: 2.0}
   interfaces:
     - {name: vcan0, bitrate: 0, fd: false}   # vcan: no bit timing, budget "n/a"
     - {name: vcan1, bitrate: 0, fd: false}

@@ -851,6 +851,8 @@ void Cia402LoopbackBus::start(hal::BusFeedback& first) {
   published_ = {};
   got1_.fill(false);
   got2_.fill(false);
+  bus_off_ = false;
+  event_count_ = 0;
   receive(side_.currentFrames(frames_));
   for (auto& d : published_.drive) {
     d.sequence = 1;
@@ -877,7 +879,20 @@ hal::CycleStatus Cia402LoopbackBus::cycle(const hal::BusCommands& commands, hal:
   got2_.fill(false);
   hal::CycleStatus status = hal::CycleStatus::kOk;
   const int n = side_.sync(drives_, frames_, status);
-  if (status != hal::CycleStatus::kBusError) receive(n);
+  if (status == hal::CycleStatus::kBusError) {
+    // The master's reading of the server's CAN_ERR_BUSOFF error frame (hal::SocketCanBus):
+    // bus_off on the interface's joints (the simulated bus-off is the whole bus), once per outage.
+    if (!bus_off_) {
+      for (int j = 0; j < hal::kMaxDrives && event_count_ < hal::kMaxDrives; ++j) {
+        events_[static_cast<std::size_t>(event_count_++)] = {fw::FaultCode::kBusOff, j, published_.cycle + 1};
+      }
+    }
+    bus_off_ = true;
+    status = hal::CycleStatus::kOk;  // no answer: kPartial below
+  } else {
+    receive(n);
+    if (n > 0) bus_off_ = false;  // frames flow again
+  }
   bool partial = false;
   for (int j = 0; j < hal::kMaxDrives; ++j) {
     const auto k = static_cast<std::size_t>(j);
@@ -893,8 +908,16 @@ hal::CycleStatus Cia402LoopbackBus::cycle(const hal::BusCommands& commands, hal:
   ++published_.cycle;
   published_.time_s = static_cast<double>(published_.cycle) * drives_.periodSeconds();
   feedback = published_;
-  if (status == hal::CycleStatus::kBusError) return status;
   return partial ? hal::CycleStatus::kPartial : hal::CycleStatus::kOk;
+}
+
+int Cia402LoopbackBus::takeEvents(fw::FaultEvent* out, int capacity) noexcept {
+  const int n = std::min(capacity, event_count_);
+  for (int i = 0; i < n; ++i) out[i] = events_[static_cast<std::size_t>(i)];
+  // The rest (capacity short) move up and wait for the next call.
+  for (int i = n; i < event_count_; ++i) events_[static_cast<std::size_t>(i - n)] = events_[static_cast<std::size_t>(i)];
+  event_count_ -= n;
+  return n;
 }
 
 }  // namespace tdvdc::sim

@@ -100,6 +100,27 @@ if(TARGET tdvdc-bench)
   set_tests_properties(hil_bench_vcan_missing_says_why PROPERTIES LABELS hil TIMEOUT 60)
 endif()
 
+# The faults the SocketCAN master finds itself (takeEvents: error frames, link down, transmit
+# drops, heartbeat consumer, unexpected boot-up, node-ID conflict), each on the joints of its
+# interface or drive, and bad traffic (own sender, cansend, cangen) that never corrupts the
+# published feedback; two vcans, ip link and tc in the guest (docs/socketcan.md, "Faults the
+# master finds", "Bad traffic").
+add_executable(test_socketcan_faults test_socketcan_faults.cpp)
+target_include_directories(test_socketcan_faults PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(test_socketcan_faults PRIVATE tdvdc_config sim_hal hal firmware Threads::Threads GTest::gtest_main tdvdc_warnings)
+target_compile_definitions(test_socketcan_faults PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
+add_test(NAME hil_socketcan_faults COMMAND ${TDVDC_HIL_RUN} --vcan 2 --timeout 240 -- $<TARGET_FILE:test_socketcan_faults>)
+set_tests_properties(hil_socketcan_faults PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 280 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# Bad traffic from can-utils against `tdvdc run` + `tdvdc drives` over vcan0 (lockstep): a
+# foreign flood and malformed frames leave the telemetry byte-identical to the in-process codec
+# run; the link going down and a bus-off error frame mid-run end in a latched safe stop
+# (docs/socketcan.md, "Bad traffic"). 3000 cycles under the flood, 6000 for each stop: ~2 min under UML.
+add_test(NAME hil_bad_traffic
+         COMMAND ${TDVDC_HIL_RUN} --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_bad_traffic.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/bad_traffic 3000 6000)
+set_tests_properties(hil_bad_traffic PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)
+
 # Fault parity (issue 11 "Faults"): every fault kind x joints 4-6 injected in process (codec
 # cia402) and over vcan0 + vcan1 against the drive server (docs/runs/paper_ur10_j5_vcan2.yaml),
 # the first confirmed fault, its cycle and the mode sequence compared; the bus-only kinds

@@ -268,8 +268,11 @@ class CanDriveServer {
 
 // "codec: cia402" in one process: SimulatedDrives behind the master's DriveCommander and an
 // encode / decode round trip of every frame, with the same freshness rules as hal::SocketCanBus
-// (sequence advances for drives that sent TPDO1 and TPDO2; sample_age_s 0 for a fresh sample).
-// It has no NMT and no heartbeats: the bus-only fault kinds are refused (FirmwareLoop).
+// (sequence advances for drives that sent TPDO1 and TPDO2; sample_age_s 0 for a fresh sample),
+// and the same answer to a bus-off: where the master reads the drive server's error frame, the
+// simulated drives' kBusError here raises bus_off (0x106) on every joint once per outage
+// (takeEvents) and the cycle is kPartial, not kBusError. It has no NMT and no heartbeats: the
+// bus-only fault kinds are refused (FirmwareLoop).
 class Cia402LoopbackBus final : public hal::DriveBus {
  public:
   Cia402LoopbackBus(SimulatedDrives& drives, const Cia402DriveConfig& config);
@@ -279,6 +282,7 @@ class Cia402LoopbackBus final : public hal::DriveBus {
   // As hal::SocketCanBus: the simulated drives' transport delay (docs/socketcan.md).
   [[nodiscard]] int commandLatencyCycles() const noexcept override { return drives_.commandLatencyCycles(); }
   hal::CycleStatus cycle(const hal::BusCommands& commands, hal::BusFeedback& feedback) noexcept override;
+  int takeEvents(fw::FaultEvent* out, int capacity) noexcept override;
   [[nodiscard]] const Cia402DriveSide& driveSide() const noexcept { return side_; }
 
  private:
@@ -293,6 +297,9 @@ class Cia402LoopbackBus final : public hal::DriveBus {
   hal::BusFeedback published_{};
   std::array<bool, hal::kMaxDrives> got1_{};
   std::array<bool, hal::kMaxDrives> got2_{};
+  bool bus_off_ = false;  // in a bus-off outage (raised; re-armed by the next answer)
+  std::array<fw::FaultEvent, hal::kMaxDrives> events_{};
+  int event_count_ = 0;
 };
 
 }  // namespace tdvdc::sim
