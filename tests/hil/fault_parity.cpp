@@ -255,7 +255,7 @@ int main(int argc, char** argv) {
 
   // The table (Markdown), as docs/socketcan.md shows it.
   std::ostringstream t;
-  t << "| kind | joint | first confirmed fault | detector | latency in process [cycles] | latency over the bus [cycles] | reaction (mode sequence, cycle) | same |\n";
+  t << "| kind | joint | first confirmed fault | detector | latency in process [cycles] | latency over the bus [cycles] | reaction (modes, cycles after the fault) | same |\n";
   t << "|---|---|---|---|---|---|---|---|\n";
   int mismatches = 0;
   for (const Row& r : rows) {
@@ -265,9 +265,11 @@ int main(int argc, char** argv) {
     std::string joint = std::to_string(r.c.joint);
     if (r.c.kind == sim::FaultKind::kBusOff) joint = "all";
     if (r.c.kind == sim::FaultKind::kLinkDown) joint = std::to_string(r.c.joint) + "'s interface";
-    const std::string det = primary.code == fw::FaultCode::kNone ? "-" : fw::faultDetector(primary.code);
-    const auto lat = [&](const Outcome& o, bool na) -> std::string {
-      if (na) return "(bus only)";
+    // The monitor's detector letter; the master's own findings (takeEvents) have none.
+    std::string det = primary.code == fw::FaultCode::kNone ? "-" : fw::faultDetector(primary.code);
+    if (primary.code != fw::FaultCode::kNone && det == "-") det = "master";
+    const auto lat = [&](const Outcome& o, bool na, const char* why) -> std::string {
+      if (na) return why;
       if (!o.ran) return "not run";
       return o.detect_cycle < 0 ? "none" : std::to_string(o.detect_cycle - fault_cycle);
     };
@@ -275,7 +277,8 @@ int main(int argc, char** argv) {
     if (primary.code != fw::FaultCode::kNone) code += ", joint " + std::to_string(primary.joint);
     if (!r.note.empty()) code += " (" + r.note + ")";
     t << "| " << sim::toString(r.c.kind) << " | " << joint << " | " << code << " | " << det << " | "
-      << lat(r.in, bus_only) << " | " << lat(r.bus, in_process_only) << " | " << modesText(shown.ran ? shown : primary) << " | "
+      << lat(r.in, bus_only, "(bus only)") << " | " << lat(r.bus, in_process_only, "not run") << " | "
+      << tdvdc_hil::modesFrom(shown.ran ? shown : primary, fault_cycle) << " | "
       << (r.ok ? (bus_only ? "bus only: as expected" : "yes") : "NO: " + r.why) << " |\n";
     if (!r.ok) ++mismatches;
   }

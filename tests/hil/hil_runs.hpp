@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "config/run_file.hpp"
@@ -39,6 +40,7 @@ struct Outcome {
   int joint = 0;                   // 1-based; 0 none
   long detect_cycle = -1;          // the executive cycle that confirmed it (0-based); -1 none
   std::vector<std::string> modes;  // the mode sequence, "mode@cycle"
+  std::vector<std::pair<std::string, long>> mode_steps;  // the same as (mode, cycle)
   std::string final_mode;
   long cycles = 0;
   double wall_s = 0.0;
@@ -51,6 +53,19 @@ struct Outcome {
 inline std::string modesText(const Outcome& o) {
   std::string s;
   for (const std::string& m : o.modes) s += (s.empty() ? "" : " > ") + m;
+  return s;
+}
+
+// "fully_actuated > safe_stop (+1)": each change's cycle relative to `origin` (the fault's).
+inline std::string modesFrom(const Outcome& o, long origin) {
+  std::string s;
+  for (std::size_t i = 0; i < o.mode_steps.size(); ++i) {
+    s += (s.empty() ? "" : " > ") + o.mode_steps[i].first;
+    if (i > 0) {
+      const long d = o.mode_steps[i].second - origin;
+      s += " (" + std::string(d >= 0 ? "+" : "") + std::to_string(d) + ")";
+    }
+  }
   return s;
 }
 
@@ -70,6 +85,7 @@ inline Outcome runCase(const config::RunConfig& c, long limit, long after,
     app::RtRun run(c, clock, ro);
     fw::Mode mode = run.rtCycle().control().mode();
     o.modes.push_back(std::string(fw::modeName(mode)) + "@0");
+    o.mode_steps.emplace_back(fw::modeName(mode), 0);
     long stop_at = limit;
     for (long i = 0; i < stop_at; ++i) {
       run.runCycles(1);
@@ -78,6 +94,7 @@ inline Outcome runCase(const config::RunConfig& c, long limit, long after,
       if (m != mode) {
         mode = m;
         o.modes.push_back(std::string(fw::modeName(m)) + "@" + std::to_string(i));
+        o.mode_steps.emplace_back(fw::modeName(m), i);
       }
       while (static_cast<int>(o.faults.size()) < run.rtCycle().faultsKept()) {
         const fw::FaultEvent& e = run.rtCycle().faults()[o.faults.size()].event;
