@@ -154,3 +154,7 @@ set_tests_properties(hil_service_sandbox PROPERTIES LABELS "hil;deploy;${_deploy
 # `tdvdc decode`: candump log lines through the CiA 402 codec (docs/protocol.md "Reading a capture").
 tdvdc_test(test_decode_cmd test_decode_cmd.cpp)
 target_link_libraries(test_decode_cmd PRIVATE tdvdc_app)
+
+# The drive side's bus-level fault kinds and bus-time mode without sockets (docs/socketcan.md).
+tdvdc_test(test_drive_faults test_drive_faults.cpp)
+target_link_libraries(test_drive_faults PRIVATE tdvdc_app)

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "config/firmware_file.hpp"
 #include "config/yaml_checked.hpp"
@@ -46,21 +47,40 @@ void readPlant(const YamlField& plant, sim::SimOptions& o) {
   }
 }
 
+// An EMCY error code (CiA 301 / 402), written in hex as the standards do (0x2310) or in decimal.
+std::uint16_t readErrorCode(const YamlField& f) {
+  const std::string t = readString(f);
+  const bool hex = t.size() > 2 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X');
+  std::size_t used = 0;
+  unsigned long v = 0;
+  try {
+    v = std::stoul(hex ? t.substr(2) : t, &used, hex ? 16 : 10);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != (hex ? t.size() - 2 : t.size()) || used == 0 || v < 1 || v > 0xFFFF) {
+    fail(f, "got " + writtenValue(f.node), "an EMCY error code 0x0001..0xFFFF (0x0000 is 'no error'), e.g. 0x2310");
+  }
+  return static_cast<std::uint16_t>(v);
+}
+
 std::vector<sim::FaultSpec> readFaults(const YamlField& faults) {
   std::vector<sim::FaultSpec> out;
   const std::size_t n = requireSequence(faults);
   for (std::size_t i = 0; i < n; ++i) {
     const YamlField f = element(faults, i);
-    requireKeys(f, {"joint", "kind", "at_s", "torque_fraction", "frictionless"});
+    requireKeys(f, {"joint", "kind", "at_s", "torque_fraction", "frictionless", "error_code"});
     sim::FaultSpec s;
     s.joint = readInt(requireKey(f, "joint"), 1, fw::kNumJoints);
     const std::string kind = readChoice(requireKey(f, "kind"), {"actuator_dead_reported", "actuator_dead_silent",
                                                                 "drive_silent", "encoder_frozen", "torque_capped", "drive_trip",
-                                                                "drive_not_enabled", "bus_off"});
+                                                                "drive_not_enabled", "bus_off", "emcy", "heartbeat_stop",
+                                                                "link_down", "drive_reset"});
     for (sim::FaultKind k : {sim::FaultKind::kActuatorDeadReported, sim::FaultKind::kActuatorDeadSilent,
                              sim::FaultKind::kDriveSilent, sim::FaultKind::kEncoderFrozen, sim::FaultKind::kTorqueCapped,
                              sim::FaultKind::kDriveTrip, sim::FaultKind::kDriveNotEnabled,
-                             sim::FaultKind::kBusOff}) {
+                             sim::FaultKind::kBusOff, sim::FaultKind::kEmcy, sim::FaultKind::kHeartbeatStop,
+                             sim::FaultKind::kLinkDown, sim::FaultKind::kDriveReset}) {
       if (kind == sim::toString(k)) s.kind = k;
     }
     s.at_s = readDouble(requireKey(f, "at_s"), NumberRange::nonNegative());
@@ -69,6 +89,11 @@ std::vector<sim::FaultSpec> readFaults(const YamlField& faults) {
       s.torque_fraction = readDouble(tf, NumberRange{0.0, 1.0, false, true});
     } else if (auto tf = optionalKey(f, "torque_fraction")) {
       fail(*tf, "torque_fraction given for kind " + kind, "torque_fraction only with kind torque_capped");
+    }
+    if (s.kind == sim::FaultKind::kEmcy) {
+      s.error_code = readErrorCode(requireKey(f, "error_code"));
+    } else if (auto ef = optionalKey(f, "error_code")) {
+      fail(*ef, "error_code given for kind " + kind, "error_code only with kind emcy");
     }
     if (auto fr = optionalKey(f, "frictionless")) {
       s.frictionless = readBool(*fr);
