@@ -14,10 +14,29 @@ option(TDVDC_RTCHECK "Build with EIGEN_RUNTIME_NO_MALLOC and the real-time alloc
 option(TDVDC_BUILD_TESTS "Build the test suite" ON)
 option(TDVDC_BUILD_BENCH "Build tdvdc-bench (needs Orocos KDL; runs cyclictest from rt-tests)" ON)
 
+# The target-only build, for the controller box (aarch64: the cross-aarch64 preset,
+# toolchain/aarch64-linux-gnu.cmake): firmware, hal, the firmware's configuration (tdvdc_config) and
+# their unit tests. No simulator (MuJoCo is host-only), no programs, benchmark or HIL tests. On by
+# default when cross-compiling (docs/deployment.md "Cross-compiling for aarch64").
+if(CMAKE_CROSSCOMPILING)
+  option(TDVDC_TARGET_ONLY "Build firmware, hal, tdvdc_config and their unit tests only (no MuJoCo)" ON)
+else()
+  option(TDVDC_TARGET_ONLY "Build firmware, hal, tdvdc_config and their unit tests only (no MuJoCo)" OFF)
+endif()
+if(TDVDC_TARGET_ONLY)
+  set(TDVDC_BUILD_BENCH OFF)  # the benchmark compares against MuJoCo and KDL
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/toolchain/cmake)
-find_package(MuJoCo 2.2.2 EXACT REQUIRED)
-find_package(yaml-cpp 0.7 REQUIRED)
+if(NOT TDVDC_TARGET_ONLY)
+  find_package(MuJoCo 2.2.2 EXACT REQUIRED)
+endif()
+if(CMAKE_CROSSCOMPILING)
+  find_package(TargetYamlCpp REQUIRED)  # toolchain/cmake/FindTargetYamlCpp.cmake says why
+else()
+  find_package(yaml-cpp 0.7 REQUIRED)
+endif()
 find_package(nlohmann_json 3 REQUIRED)  # the JSON outputs (app/src/json_out.hpp)
 find_package(Threads REQUIRED)
 
@@ -36,8 +55,13 @@ set(TDVDC_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/docs)
 
 add_subdirectory(firmware)
 add_subdirectory(hal)
-add_subdirectory(sim_hal)
-add_subdirectory(app)
+if(TDVDC_TARGET_ONLY)
+  # Of app/ only what the target's targets link (tdvdc_config) is built.
+  add_subdirectory(app EXCLUDE_FROM_ALL)
+else()
+  add_subdirectory(sim_hal)
+  add_subdirectory(app)
+endif()
 
 if(TDVDC_BUILD_TESTS)
   enable_testing()

@@ -5,6 +5,12 @@ include(GoogleTest)
 add_library(tdvdc_alloc_counter OBJECT alloc_counter.cpp)
 target_link_libraries(tdvdc_alloc_counter PRIVATE tdvdc_warnings)
 
+# The target-only build (cross-compiled; no simulator): its own list of unit tests.
+if(TDVDC_TARGET_ONLY)
+  include(cross/target_tests.cmake)
+  return()
+endif()
+
 # One executable per area; ctest sees every TEST() separately.
 function(tdvdc_test name)
   add_executable(${name} ${ARGN})
@@ -158,3 +164,7 @@ target_link_libraries(test_decode_cmd PRIVATE tdvdc_app)
 # The drive side's bus-level fault kinds and bus-time mode without sockets (docs/socketcan.md).
 tdvdc_test(test_drive_faults test_drive_faults.cpp)
 target_link_libraries(test_drive_faults PRIVATE tdvdc_app)
+
+# The aarch64 cross build of firmware, hal and their unit tests, run under qemu-aarch64 (label cross,
+# docs/deployment.md "Cross-compiling for aarch64").
+add_subdirectory(cross)

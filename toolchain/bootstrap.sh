@@ -15,6 +15,11 @@ packages=(
   gnuplot-nox                       # the main job's figures (pngcairo)
   user-mode-linux kmod can-utils iproute2  # HIL on vcan under UML when the kernel has no CAN (docs/hil.md)
   systemd strace                    # tests/deploy: systemd-analyze verify of the units; strace in hil_service_sandbox
+  # The aarch64 cross build and its tests under qemu (label cross; docs/deployment.md
+  # "Cross-compiling for aarch64"): the cross compiler, qemu-user, and Debian's arm64 GoogleTest,
+  # yaml-cpp runtime and C/C++ runtime (multiarch: the arm64 architecture is added below).
+  g++-aarch64-linux-gnu qemu-user
+  libgtest-dev:arm64 libgmock-dev:arm64 libyaml-cpp0.7:arm64 libc6:arm64 libstdc++6:arm64
 )
 
 missing=()
@@ -35,6 +40,12 @@ else
   exit 1
 fi
 export DEBIAN_FRONTEND=noninteractive
+if ! dpkg --print-foreign-architectures | grep -qx arm64; then
+  echo "bootstrap: adding the arm64 architecture (multiarch) for the aarch64 cross build"
+  "${as_root[@]}" dpkg --add-architecture arm64
+fi
 "${as_root[@]}" apt-get update -qq
-"${as_root[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+# --no-remove: a multiarch library must have the host's version of its package (libc6:arm64 that of
+# libc6); apt may upgrade the host's to match, but it must never remove anything to do so.
+"${as_root[@]}" apt-get install -y -qq --no-install-recommends --no-remove "${missing[@]}" >/dev/null
 echo "bootstrap: installed ${missing[*]}"
