@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "lockstep_fixture.hpp"
 #include "socketcan_test_util.hpp"
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
@@ -26,22 +27,11 @@ namespace tdvdc {
 namespace {
 
 namespace c4 = hal::cia402;
+using test::commandAt;
+using test::driveConfig;
 using c4::PowerState;
 
 constexpr int kCycles = 2000;
-
-// UR10 torque limits 330, 330, 150, 56, 56, 56 N.m: 50 N.m rated (0.05 N.m per mille) on the big
-// joints, 10 N.m (0.01 N.m) on the wrist.
-sim::Cia402DriveConfig driveConfig() {
-  sim::Cia402DriveConfig c;
-  for (std::size_t j = 0; j < 6; ++j) {
-    c4::DriveScaling& s = c.scaling[j];
-    s.counts_per_rev = 1u << 20;
-    s.rated_torque_mNm = j < 3 ? 50000 : 10000;
-    s.max_torque_permille = j < 3 ? 7000 : 6000;
-  }
-  return c;
-}
 
 hal::SocketCanConfig masterConfig(const sim::Cia402DriveConfig& d, double boot_timeout_s = 5.0) {
   hal::SocketCanConfig c;
@@ -65,17 +55,6 @@ sim::SimOptions simOptions() {
   sim::SimOptions o = sim::SimOptions::realistic();
   EXPECT_EQ(o.transport_delay_cycles, 1);
   return o;
-}
-
-// Gravity at the loaded pose plus a slow sinusoid per joint: a fixed pattern, enable all.
-hal::BusCommands commandAt(int k, const fw::JointVec& g) {
-  hal::BusCommands c;
-  for (int j = 0; j < 6; ++j) {
-    hal::DriveCommand& d = c.drive[static_cast<std::size_t>(j)];
-    d.torque_Nm = g[j] + (j < 3 ? 5.0 : 1.0) * std::sin(2.0 * std::numbers::pi * (k + 50 * j) / 400.0);
-    d.enable = true;
-  }
-  return c;
 }
 
 // Everything but sample_age_s (the CAN side's comes from kernel stamps).

@@ -25,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "lockstep_fixture.hpp"
 #include "socketcan_test_util.hpp"
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
@@ -39,29 +40,9 @@ namespace tdvdc {
 namespace {
 
 namespace c4 = hal::cia402;
+using test::commandAt;
+using test::driveConfig;
 using fw::FaultCode;
-
-sim::Cia402DriveConfig driveConfig() {
-  sim::Cia402DriveConfig c;
-  for (std::size_t j = 0; j < 6; ++j) {
-    c4::DriveScaling& s = c.scaling[j];
-    s.counts_per_rev = 1u << 20;
-    s.rated_torque_mNm = j < 3 ? 50000 : 10000;
-    s.max_torque_permille = j < 3 ? 7000 : 6000;
-  }
-  return c;
-}
-
-// Gravity at the loaded pose plus a slow sinusoid per joint, enable all (as hil_can_lockstep).
-hal::BusCommands commandAt(int k, const fw::JointVec& g) {
-  hal::BusCommands c;
-  for (int j = 0; j < 6; ++j) {
-    hal::DriveCommand& d = c.drive[static_cast<std::size_t>(j)];
-    d.torque_Nm = g[j] + (j < 3 ? 5.0 : 1.0) * std::sin(2.0 * std::numbers::pi * (k + 50 * j) / 400.0);
-    d.enable = true;
-  }
-  return c;
-}
 
 bool sameValues(const hal::DriveFeedback& x, const hal::DriveFeedback& y) {
   return x.position_rad == y.position_rad && x.velocity_rad_s == y.velocity_rad_s && x.torque_Nm == y.torque_Nm &&
