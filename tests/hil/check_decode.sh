@@ -37,7 +37,13 @@ cap=$out/capture.log
 # candump -L: the `candump -l` log format on stdout, flushed after every frame, so that the marker
 # below shows when the capture has caught up. -d: dropped frames are reported (as DROPCOUNT lines,
 # which decode refuses); -r: a large receive buffer so that none are.
-candump -L -d -r 8388608 vcan0 >"$cap" 2>"$out/candump.err" &
+# chrt -f: candump at real-time priority. Under UML (one CPU, synchronous writes to the host file
+# system) a normally scheduled candump falls behind the two lockstep processes by more than its
+# buffer over a 20000-cycle run (CI saw ~2700 frames dropped); at SCHED_FIFO it drains each frame
+# as it arrives. Without the privilege (native vcan, not root) it runs normally, and said so.
+rt=(chrt -f 20)
+chrt -f 20 true 2>/dev/null || { rt=(); echo "$me: note: candump without real-time priority (chrt -f refused: not root?)"; }
+"${rt[@]}" candump -L -d -r 8388608 vcan0 >"$cap" 2>"$out/candump.err" &
 cpid=$!
 "$tdvdc" drives --config "$run" >"$out/drives.log" 2>&1 &
 dpid=$!
