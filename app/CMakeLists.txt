@@ -56,3 +56,6 @@ target_sources(tdvdc_app PRIVATE src/rt_cycle.cpp src/rt_run.cpp src/csv_diff.cp
 
 # `tdvdc decode`: candump logs decoded per docs/protocol.md (in the library: tests use it too).
 target_sources(tdvdc_app PRIVATE src/decode_cmd.cpp)
+
+# `tdvdc soak`: fault-free segments in simulated time, false detections per hour (docs/fault_monitor.md).
+target_sources(tdvdc_app PRIVATE src/soak.cpp)

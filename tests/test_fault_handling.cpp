@@ -352,5 +352,33 @@ TEST(FaultMatrixJudgement, ClassesCodesAndTheSummaryCountsEachOutcomeApart) {
   EXPECT_EQ(s.reactions_wrong, 3);
 }
 
+// The fault matrix's picture (fault_matrix.png, docs/fault_monitor.md) from a few judged cases:
+// detected (two modes), missed, wrongly isolated and a fault-free row, both torque settings.
+TEST(FaultMatrixPlot, IsWrittenAndNonEmpty) {
+  std::vector<app::FaultCase> cases;
+  const auto add = [&](int joint, const char* kind, bool tf, double t, long latency, const char* mode, bool iso) {
+    app::FaultCase c;
+    c.joint = joint;
+    c.kind = kind;
+    c.torque_feedback = tf;
+    c.t_fault_s = t;
+    c.detected = latency >= 0;
+    c.detection_latency_cycles = latency;
+    c.final_mode = mode;
+    c.isolation_correct = iso;
+    cases.push_back(c);
+  };
+  add(0, "none", true, 0.0, -1, "fully_actuated", false);
+  add(5, "actuator_dead_reported", true, 2.0, 1, "underactuated", true);
+  add(1, "actuator_dead_silent", true, 3.5, 93, "safe_stop", true);
+  add(4, "encoder_frozen", false, 2.0, 12, "latched", false);
+  add(6, "torque_capped", false, 5.0, -1, "fully_actuated", false);
+  test::ScopedTempDir dir("tdvdc_fm_plot_");
+  ASSERT_TRUE(app::writeFaultMatrixPlot("unit", cases, dir.path().string()))
+      << "gnuplot failed or is missing: see " << dir.file("fault_matrix_plot.log");
+  ASSERT_TRUE(std::filesystem::exists(dir.file("fault_matrix.png")));
+  EXPECT_GT(std::filesystem::file_size(dir.file("fault_matrix.png")), 1000u);
+}
+
 }  // namespace
 }  // namespace tdvdc

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
@@ -377,6 +378,40 @@ TEST(ScenarioFile, FaultOnAJointThatDoesNotExistIsRefused) {
 TEST(ScenarioFile, UnknownControllerKeyIsRefused) {
   const std::string msg = refusal(replaced(scenarioText(), "kv_per_s: 40,", "kv_per_s: 40, kp: 3,"));
   EXPECT_THAT(msg, HasSubstr("unknown key 'kp'"));
+}
+
+// Every plot `tdvdc scenario` promises (docs/results_format.md) is written and non-empty, and the
+// all-controller plot marks the fault instant as each controller's plots do. A short run: 2.5 s
+// with the fault at 2 s, two controllers.
+TEST(ScenarioPlots, EveryPromisedPlotIsWrittenAndMarksTheFault) {
+  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  s.experiment.duration_s = 2.5;
+  ASSERT_FALSE(s.experiment.faults.empty());
+  const std::vector<std::string> names = {"td_vdc", "pd_g"};
+  std::vector<app::RunResult> results;
+  for (const std::string& n : names) results.push_back(app::runController(s, n));
+  test::ScopedTempDir dir("tdvdc_plots_");
+  const std::string out = dir.path().string();
+  for (const auto& r : results) app::writeSeriesCsv(r, out + "/" + r.controller + ".csv");
+  ASSERT_TRUE(app::writePlots(s, results, out)) << "gnuplot failed or is missing: see " << out << "/plots.log";
+  std::vector<std::string> plots = {"cartesian_error_all.png"};
+  for (const std::string& n : names) {
+    for (const char* suffix : {"_joint_errors.png", "_cartesian.png", "_torques.png"}) plots.push_back(n + suffix);
+  }
+  for (const std::string& p : plots) {
+    SCOPED_TRACE(p);
+    ASSERT_TRUE(std::filesystem::exists(out + "/" + p));
+    EXPECT_GT(std::filesystem::file_size(out + "/" + p), 1000u);
+  }
+  // The script: the fault's arrow is set (not unset) for the all-controller plot.
+  std::ifstream f(out + "/plots.gp");
+  const std::string gp((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::size_t all = gp.find("cartesian_error_all.png");
+  ASSERT_NE(all, std::string::npos);
+  const std::size_t arrow = gp.rfind("arrow 1", all);
+  ASSERT_NE(arrow, std::string::npos);
+  const std::size_t line = gp.rfind('\n', arrow) + 1;
+  EXPECT_EQ(gp.substr(line, 18), "set arrow 1 from 2") << "the fault is at 2 s: " << gp.substr(line, 80);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -18,11 +19,7 @@ namespace tdvdc::app {
 
 namespace {
 
-struct Job {
-  int joint = 0;  // 1-based (sim::FaultSpec::joint); 0: fault-free
-  sim::FaultKind kind = sim::FaultKind::kActuatorDeadReported;
-  bool torque_feedback = true;
-  double t_fault_s = 0.0;
+struct Job : FaultCaseSpec {
   RunMetrics m;
   std::string error;
 };
@@ -83,6 +80,7 @@ FaultCase judge(const Job& c, double period_s, double envelope_m) {
   r.post_fault_cart_rmse_m = m.post_fault_cart_rmse_m;
   r.max_cart_err_m = m.post_fault_cart_max_m;
   r.stop_cause = m.stop_cause;
+  r.final_mode = m.final_mode;
   r.infeasible_reason = m.infeasible_reason;
   r.drift_after_stop_m = m.max_drift_after_stop_m;
   // A stop counts when the arm is at rest within the 500 ms UR promises for its own stops
@@ -99,6 +97,83 @@ FaultCase judge(const Job& c, double period_s, double envelope_m) {
 }
 
 }  // namespace
+
+bool writeFaultMatrixPlot(const std::string& scenario_name, const std::vector<FaultCase>& cases, const std::string& out_dir) {
+  // The grid's columns: each kind (in the matrix's order) split into its fault times.
+  std::vector<std::string> kinds;
+  std::vector<double> times;
+  for (const FaultCase& c : cases) {
+    if (c.joint == 0) continue;
+    if (std::find(kinds.begin(), kinds.end(), c.kind) == kinds.end()) kinds.push_back(c.kind);
+    if (std::find(times.begin(), times.end(), c.t_fault_s) == times.end()) times.push_back(c.t_fault_s);
+  }
+  std::sort(times.begin(), times.end());
+  const double group = static_cast<double>(times.size()) + 1.0;  // one empty column between kinds
+  const auto column = [&](const FaultCase& c) {
+    const auto k = std::find(kinds.begin(), kinds.end(), c.kind) - kinds.begin();
+    const auto t = std::find(times.begin(), times.end(), c.t_fault_s) - times.begin();
+    return static_cast<double>(k) * group + static_cast<double>(t);
+  };
+  // The final mode, one letter: continued underactuated, safe stop, latched; '-' none.
+  const auto modeLetter = [](const std::string& mode) {
+    return mode == "underactuated" ? "U" : mode == "safe_stop" ? "S" : mode == "latched" ? "L" : "-";
+  };
+  const std::string script_path = out_dir + "/fault_matrix.gp";
+  {
+    std::ofstream g(script_path);
+    if (!g) throw std::runtime_error("cannot write " + script_path);
+    // Per torque-feedback setting a datablock: x, joint, latency for the colour (missed: NaN),
+    // the latency as printed, the mode letter, wrong isolation (1, else NaN: no circle), missed
+    // (1, else NaN: no grey cell).
+    for (bool tf : {true, false}) {
+      g << "$" << (tf ? "with" : "without") << " << EOD\n";
+      for (const FaultCase& c : cases) {
+        if (c.joint == 0 || c.torque_feedback != tf) continue;
+        g << column(c) << " " << c.joint << " "
+          << (c.detected ? std::to_string(std::max(1L, c.detection_latency_cycles)) : std::string("NaN")) << " "
+          << (c.detected ? std::to_string(c.detection_latency_cycles) : std::string("miss")) << " "
+          << modeLetter(c.final_mode) << (c.outcome == "lost" ? "!" : "") << " "
+          << (c.detected && !c.isolation_correct ? "1" : "NaN") << " " << (c.detected ? "NaN" : "1") << "\n";
+      }
+      g << "EOD\n";
+    }
+    g << "set terminal pngcairo size 1600,900 font ',9' noenhanced\nset output '" << out_dir << "/fault_matrix.png'\n"
+      << "set multiplot layout 2,1 title '" << scenario_name
+      << ": fault matrix, detection latency [cycles] and final mode (U underactuated, S safe stop, L latched, ! lost); "
+         "circled: wrong isolation'\n"
+      << "set logscale cb\nset cbrange [1:1000]\nset cblabel 'latency [cycles]'\n"
+      << "set palette defined (0 '#1a9850', 1 '#fee08b', 2 '#fc8d59', 3 '#d73027')\n"
+      << "set yrange [0.5:6.5]\nset ytics 1\nset ylabel 'joint'\nunset key\n"
+      << "set xrange [-0.5:" << static_cast<double>(kinds.size()) * group - 1.5 << "]\n";
+    std::string xtics;
+    for (std::size_t k = 0; k < kinds.size(); ++k) {
+      for (std::size_t t = 0; t < times.size(); ++t) {
+        char tic[160];
+        std::snprintf(tic, sizeof tic, "%s\"%g s%s\" %g", xtics.empty() ? "" : ", ", times[t],
+                      t == times.size() / 2 ? ("\\n" + kinds[k]).c_str() : "",
+                      static_cast<double>(k) * group + static_cast<double>(t));
+        xtics += tic;
+      }
+    }
+    g << "set xtics (" << xtics << ") scale 0\n";
+    for (bool tf : {true, false}) {
+      const std::string d = std::string("$") + (tf ? "with" : "without");
+      g << "set title '" << (tf ? "with" : "without") << " drive-measured torque'\n"
+        << "plot " << d << " using 1:2:(0.48):(0.48):3 with boxxy fc palette fs solid 1.0 noborder, "
+        << d << " using 1:2:($7*0+0.48):(0.48) with boxxy fc rgb '#bbbbbb' fs solid 1.0 noborder, "
+        << d << " using 1:($2+0.17):4 with labels font ',8', "
+        << d << " using 1:($2-0.2):5 with labels font ',8', "
+        << d << " using 1:($2+$6*0) with points pt 6 ps 4 lw 2 lc rgb '#0000ff'\n";
+    }
+    g << "unset multiplot\n";
+  }
+  const std::string cmd = "gnuplot '" + script_path + "' 2>'" + out_dir + "/fault_matrix_plot.log'";
+  if (std::system(cmd.c_str()) != 0) {
+    std::fprintf(stderr, "tdvdc: gnuplot failed (see %s/fault_matrix_plot.log); fault_matrix.json is written\n", out_dir.c_str());
+    return false;
+  }
+  return true;
+}
 
 std::string faultClassOf(const std::string& kind) {
   if (kind == "actuator_dead_reported" || kind == "actuator_dead_silent" || kind == "torque_capped" ||
@@ -126,6 +201,23 @@ std::vector<std::string> codesOfClass(const std::string& fault_class) {
   return names;
 }
 
+RunMetrics runFaultCase(const config::Scenario& base, const FaultCaseSpec& c, const std::string& flight_dir) {
+  config::Scenario s = base;
+  s.firmware.fault_handling = fw::FaultHandling::kMonitor;
+  s.firmware.monitor.actuator_effectiveness = true;  // detector d with its probe
+  s.plant.sim.torque_feedback = c.torque_feedback;
+  s.experiment.faults.clear();
+  if (c.joint > 0) {
+    sim::FaultSpec f;
+    f.joint = c.joint;
+    f.kind = c.kind;
+    f.at_s = c.t_fault_s;
+    f.torque_fraction = 0.3;
+    s.experiment.faults.push_back(f);
+  }
+  return runController(s, "td_vdc", 1000, flight_dir).metrics;
+}
+
 std::vector<FaultCase> computeFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   if (!base.firmware.controllers.td_vdc) throw std::invalid_argument("fault-matrix: the scenario must list td_vdc");
   std::vector<Job> jobs;
@@ -149,21 +241,8 @@ std::vector<FaultCase> computeFaultMatrix(const config::Scenario& base, const Fa
   }
   parallelFor(jobs.size(), [&](std::size_t i) {
     Job& c = jobs[i];
-    config::Scenario s = base;
-    s.firmware.fault_handling = fw::FaultHandling::kMonitor;
-    s.firmware.monitor.actuator_effectiveness = true;  // detector d with its probe
-    s.plant.sim.torque_feedback = c.torque_feedback;
-    s.experiment.faults.clear();
-    if (c.joint > 0) {
-      sim::FaultSpec f;
-      f.joint = c.joint;
-      f.kind = c.kind;
-      f.at_s = c.t_fault_s;
-      f.torque_fraction = 0.3;
-      s.experiment.faults.push_back(f);
-    }
     try {
-      c.m = runController(s, "td_vdc", 1000).metrics;
+      c.m = runFaultCase(base, c);
     } catch (const std::exception& e) {
       c.error = e.what();
     }
@@ -225,6 +304,7 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
         {"post_fault_cart_rmse_m", jsonNumber(c.post_fault_cart_rmse_m)},
         {"max_cart_err_m", jsonNumber(c.max_cart_err_m)},
         {"stop_cause", c.stop_cause},
+        {"final_mode", c.final_mode},
         {"infeasible_reason", c.infeasible_reason},
         {"stop_time_s", c.stop_time_s >= 0.0 ? jsonNumber(c.stop_time_s) : Json(nullptr)},
         {"drift_after_stop_m", jsonNumber(c.drift_after_stop_m)},
@@ -255,6 +335,8 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
       "%d wrong reactions, %d lost; wrote %s\n",
       s.cases, s.faults, s.isolated_correctly, s.isolated_wrongly, s.missed, s.false_detections, s.reactions_wrong, s.lost,
       path.c_str());
+  if (!writeFaultMatrixPlot(base.name, cases, o.out_dir)) return 1;
+  std::printf("plot: %s/fault_matrix.png\n", o.out_dir.c_str());
   return 0;
 }
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "config/scenario_file.hpp"
+#include "runner.hpp"
 
 namespace tdvdc::app {
 
@@ -46,6 +47,7 @@ struct FaultCase {
   double post_fault_cart_rmse_m = 0.0;
   double max_cart_err_m = 0.0;
   std::string stop_cause = "none";
+  std::string final_mode = "fully_actuated";  // the mode machine's mode at the end of the run
   std::string infeasible_reason = "none";
   double stop_time_s = -1.0;      // stop start -> arm at rest; < 0: no stop or never at rest
   double drift_after_stop_m = 0.0;
@@ -64,11 +66,33 @@ struct FaultMatrixSummary {
 [[nodiscard]] std::string faultClassOf(const std::string& kind);
 [[nodiscard]] std::vector<std::string> codesOfClass(const std::string& fault_class);
 
+// What one case injects: joint 0 is a fault-free run.
+struct FaultCaseSpec {
+  int joint = 0;  // 1-based (sim::FaultSpec::joint); 0: fault-free
+  sim::FaultKind kind = sim::FaultKind::kActuatorDeadReported;
+  bool torque_feedback = true;
+  double t_fault_s = 0.0;
+};
+
+// Runs one case as the matrix does: the scenario's TD-VDC with fault_handling monitor, every
+// detector the scenario configures plus detector d with its probe, torque feedback as the spec
+// says, the scenario's faults replaced by the spec's (none for joint 0); samples every 1000
+// cycles. With a flight_dir, the flight recorder is written there (runController). Throws what
+// runController throws. `tdvdc soak` runs its fault-free segments through this.
+RunMetrics runFaultCase(const config::Scenario& base, const FaultCaseSpec& spec, const std::string& flight_dir = "");
+
 // Runs every case (in parallel over the machine's cores) and judges it.
 std::vector<FaultCase> computeFaultMatrix(const config::Scenario& scenario, const FaultMatrixOptions& options);
 FaultMatrixSummary summarize(const std::vector<FaultCase>& cases);
 
-// `tdvdc fault-matrix`: computeFaultMatrix, the table on stdout, <out_dir>/fault_matrix.json.
+// <out_dir>/fault_matrix.png (via <out_dir>/fault_matrix.gp, gnuplot's messages in
+// fault_matrix_plot.log): per torque-feedback setting a joint x (kind, fault time) grid, each cell
+// coloured by detection latency [cycles] and labelled with it and the final mode; wrong
+// isolations circled. Returns false with a message on stderr if gnuplot fails (as writePlots).
+bool writeFaultMatrixPlot(const std::string& scenario_name, const std::vector<FaultCase>& cases, const std::string& out_dir);
+
+// `tdvdc fault-matrix`: computeFaultMatrix, the table on stdout, <out_dir>/fault_matrix.json and
+// the plot; exit status 1 if the plot could not be made (the JSON is written first).
 int runFaultMatrix(const config::Scenario& scenario, const FaultMatrixOptions& options);
 
 }  // namespace tdvdc::app

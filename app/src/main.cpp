@@ -38,6 +38,7 @@
 #include "report.hpp"
 #include "rt_run.hpp"
 #include "runner.hpp"
+#include "soak.hpp"
 #include "telemetry_log.hpp"
 #include "tune.hpp"
 #include "tdvdc/sim_hal/mjcf.hpp"
@@ -57,6 +58,7 @@ constexpr const char* kUsage =
     "       every joint x fault kind x 3 fault times, with and without torque feedback, plus fault-free\n"
     "       runs, detected by the fault monitor and handled by the mode machine; print the table and write\n"
     "       DIR/fault_matrix.json (docs/fault_monitor.md, docs/modes.md)\n"
+    "  soak --scenario FILE --hours H --out DIR [--segment-s S]   fault-free soak; exit 1 on any false detection\n"
     "  tune --scenario FILE --controller NAME --out DIR\n"
     "       the gain sweep behind the scenario gains (docs/tuning.md)\n"
     "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
@@ -178,6 +180,15 @@ int run(const std::vector<std::string>& args) {
     tdvdc::app::FaultMatrixOptions fm;
     fm.out_dir = opt.get("--out", "");
     return tdvdc::app::runFaultMatrix(tdvdc::config::loadScenario(opt.get("--scenario", "")), fm);
+  }
+  if (command == "soak") {  // docs/fault_monitor.md, "Soak"
+    const tdvdc::app::Options opt(rest, {"--scenario", "--hours", "--out", "--segment-s"}, {});
+    if (!opt.has("--scenario") || !opt.has("--out")) throw tdvdc::app::UsageError("soak needs --scenario FILE and --out DIR");
+    tdvdc::app::SoakOptions so;
+    so.out_dir = opt.get("--out", "");
+    so.hours = opt.getDouble("--hours", 10.0, 1e-6, 1000.0);
+    so.segment_s = opt.getDouble("--segment-s", 0.0, 0.0, 3600.0);
+    return tdvdc::app::runSoakCommand(tdvdc::config::loadScenario(opt.get("--scenario", "")), so);
   }
   if (command == "tune") {
     const tdvdc::app::Options opt(rest, {"--scenario", "--controller", "--out"}, {});

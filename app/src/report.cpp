@@ -1,5 +1,6 @@
 #include "report.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -173,8 +174,13 @@ bool writePlots(const config::Scenario& s, const std::vector<RunResult>& results
       for (int j = 1; j <= 6; ++j) g << (j > 1 ? "," : "") << " '" << csv << "' using 1:" << 19 + j << " every ::1 with lines title 'tau" << j << "'";
       g << "\n";
     }
-    g << "unset arrow 1\nset output '" << out_dir << "/cartesian_error_all.png'\n"
-      << "set title '" << s.name << ": Cartesian error norm, all controllers'\nset ylabel '|p_d - p| [m]'\nset logscale y\nplot";
+    // The fault instant (the scenario's, the same for every controller) as on each controller's plots.
+    double tf_all = -1.0;
+    for (const RunResult& r : results) tf_all = std::max(tf_all, r.metrics.fault_time_s);
+    g << (tf_all >= 0.0 ? "set arrow 1 from " + plotNumber(tf_all) + ", graph 0 to " + plotNumber(tf_all) + ", graph 1 nohead dt 2 lc rgb 'red'\n"
+                        : std::string("unset arrow 1\n"));
+    g << "set output '" << out_dir << "/cartesian_error_all.png'\n"
+      << "set title '" << s.name << ": Cartesian error norm, all controllers (fault: dashed red)'\nset ylabel '|p_d - p| [m]'\nset logscale y\nplot";
     for (std::size_t i = 0; i < results.size(); ++i) {
       const std::string csv = out_dir + "/" + results[i].controller + ".csv";
       g << (i ? "," : "") << " '" << csv << "' using 1:(sqrt(($2-$5)**2+($3-$6)**2+($4-$7)**2)) every ::1 with lines title '"

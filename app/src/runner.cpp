@@ -103,7 +103,16 @@ void RunMeter::noteModes(long k, double t) {
     m_.detected_at_s = t;
     m_.detected_code = fw::faultName(first.code);
     m_.detected_joint = first.joint + 1;
+    m_.detected_cycle = k;
+    if (first.joint >= 0 && first.joint < fw::kNumJoints) {
+      const fw::MonitorOutput& mo = cycle.monitorOutput();
+      m_.detected_residual_Nm = mo.torque_residual_Nm[first.joint];
+      m_.detected_effectiveness_Nm = mo.effectiveness_Nm[first.joint];
+      m_.detected_probe_ratio = mo.probe_ratio[first.joint];
+      m_.detected_probe_boost = mo.probe_boost[first.joint];
+    }
   }
+  m_.warnings = cycle.warnings();
   m_.final_mode = fw::modeName(cycle.mode());
   m_.min_probe_ratio = std::min(m_.min_probe_ratio, cycle.monitorOutput().probe_ratio.minCoeff());
   m_.max_probe_boost = std::max(m_.max_probe_boost, cycle.monitorOutput().probe_boost.maxCoeff());

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,6 +34,15 @@ struct RunMetrics {
   double detected_at_s = -1.0;         // < 0: nothing detected
   std::string detected_code = "none";
   int detected_joint = 0;              // 1-based, 0 = none
+  long detected_cycle = -1;            // the cycle of detected_at_s
+  // The monitor's signals on detected_joint in the cycle it was confirmed (the evidence behind a
+  // code of b or d; fault_monitor.hpp MonitorOutput): torque residual, d's |H_hat(k) - H_hat(k - W)|,
+  // d's probe response ratio and command boost.
+  double detected_residual_Nm = 0.0;
+  double detected_effectiveness_Nm = 0.0;
+  double detected_probe_ratio = 1.0;
+  double detected_probe_boost = 1.0;
+  std::uint64_t warnings = 0;          // warning events (never a detection) over the run
   std::string final_mode = "fully_actuated";
   std::vector<std::string> flight_files;  // flight-recorder CSVs written (with a flight_dir)
   // Safe stop (monitor only): when it began, why, when the arm was at rest (every joint slower
