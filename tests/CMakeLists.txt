@@ -168,3 +168,10 @@ target_link_libraries(test_drive_faults PRIVATE tdvdc_app)
 # The aarch64 cross build of firmware, hal and their unit tests, run under qemu-aarch64 (label cross,
 # docs/deployment.md "Cross-compiling for aarch64").
 add_subdirectory(cross)
+
+# `tdvdc soak` end to end (docs/fault_monitor.md, "Soak"): three 1 s fault-free segments, soak.json
+# written, exit 0 with no false detection.
+add_test(NAME tdvdc_soak_short
+         COMMAND sh -c "\"$0\" soak --scenario \"$1/scenarios/paper_ur10_j5_realistic_detect.yaml\" --hours 0.0008 --segment-s 1 --out \"$2\" && grep -q '\"count\": 0' \"$2/soak.json\""
+                 $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR} ${CMAKE_BINARY_DIR}/test-out/soak_short)
+set_tests_properties(tdvdc_soak_short PROPERTIES PASS_REGULAR_EXPRESSION "3 segments x 1.0 s, 30000 cycles.*0 false detections" TIMEOUT 300)

@@ -19,6 +19,7 @@
 #include "fault_matrix.hpp"
 #include "firmware_loop.hpp"
 #include "runner.hpp"
+#include "soak.hpp"
 #include "tdvdc/firmware/control_cycle.hpp"
 #include "tdvdc/firmware/task_feasibility.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
@@ -378,6 +379,48 @@ TEST(FaultMatrixPlot, IsWrittenAndNonEmpty) {
       << "gnuplot failed or is missing: see " << dir.file("fault_matrix_plot.log");
   ASSERT_TRUE(std::filesystem::exists(dir.file("fault_matrix.png")));
   EXPECT_GT(std::filesystem::file_size(dir.file("fault_matrix.png")), 1000u);
+}
+
+// `tdvdc soak`'s segments (docs/fault_monitor.md, "Soak"): deterministic in (seed, index), each its
+// own noise seed, a payload in [0, 3) kg, torque feedback alternating, the scenario's faults
+// removed; a few short segments run through the fault matrix's fault-free case.
+TEST(Soak, SegmentsDifferAndRunFaultFree) {
+  const config::Scenario base = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic_detect.yaml");
+  ASSERT_FALSE(base.experiment.faults.empty());
+  app::SoakOptions o;
+  o.hours = 3.0 / 3600.0;
+  o.segment_s = 1.0;
+  const app::SoakSegment a = app::soakSegment(o, 0), b = app::soakSegment(o, 1);
+  EXPECT_NE(a.noise_seed, b.noise_seed);
+  EXPECT_NE(a.payload_kg, b.payload_kg);
+  EXPECT_NE(a.torque_feedback, b.torque_feedback);
+  EXPECT_EQ(app::soakSegment(o, 1).noise_seed, b.noise_seed) << "a segment can be rerun alone";
+  double lo = 10.0, hi = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const double m = app::soakSegment(o, i).payload_kg;
+    lo = std::min(lo, m);
+    hi = std::max(hi, m);
+  }
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LT(lo, 0.2);
+  EXPECT_LT(hi, 3.0);
+  EXPECT_GT(hi, 2.8);
+  const config::Scenario s = app::soakScenario(base, o, b);
+  EXPECT_TRUE(s.experiment.faults.empty());
+  EXPECT_EQ(s.experiment.duration_s, 1.0);
+  EXPECT_EQ(s.plant.sim.noise_seed, b.noise_seed);
+  EXPECT_EQ(s.plant.sim.payload.mass_kg, b.payload_kg);
+  // A segment longer than the closed path repeats it.
+  o.segment_s = 20.0;
+  EXPECT_EQ(app::soakScenario(base, o, a).experiment.path.repeats, 4);
+  o.segment_s = 0.05;
+  EXPECT_THROW((void)app::soakScenario(base, o, a), std::invalid_argument);
+  o.segment_s = 1.0;
+  const app::SoakResult r = app::runSoak(base, o);
+  EXPECT_EQ(r.segments, 3);
+  EXPECT_EQ(r.cycles, 30000);
+  EXPECT_TRUE(r.errors.empty());
+  EXPECT_TRUE(r.false_detections.empty());
 }
 
 }  // namespace

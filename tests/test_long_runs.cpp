@@ -1,15 +1,17 @@
 // The long system runs of issue 4 (label "long": the release preset runs them; the sanitizer
 // and rtcheck presets leave them out, where they would take ~30 min, and run every unit and
-// scenario test of the same code): the whole fault matrix on the paper's case study, and ten
-// minutes of fault-free running with realistic sensing.
+// scenario test of the same code): the whole fault matrix on the paper's case study, ten
+// minutes of fault-free running with realistic sensing, and a one-hour soak.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 
 #include "config/scenario_file.hpp"
 #include "fault_matrix.hpp"
 #include "runner.hpp"
+#include "soak.hpp"
 #include "test_support.hpp"
 
 namespace tdvdc {
@@ -68,6 +70,12 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
   EXPECT_EQ(sum.reactions_wrong, 0);
   EXPECT_EQ(sum.false_detections, 0);
   EXPECT_EQ(sum.lost, 0);
+  // Its picture (`tdvdc fault-matrix` writes it beside fault_matrix.json).
+  test::ScopedTempDir dir("tdvdc_fault_matrix_");
+  EXPECT_TRUE(app::writeFaultMatrixPlot(s.name, cases, dir.path().string()))
+      << "gnuplot failed or is missing: see " << dir.file("fault_matrix_plot.log");
+  ASSERT_TRUE(std::filesystem::exists(dir.file("fault_matrix.png")));
+  EXPECT_GT(std::filesystem::file_size(dir.file("fault_matrix.png")), 1000u);
   std::printf("fault matrix: %d cases, %d/%d isolated correctly (%d wrongly, %d missed), %d false, %d wrong reactions, "
               "%d lost; worst latency a-c %ld, d-e %ld cycles\n",
               sum.cases, sum.isolated_correctly, sum.faults, sum.isolated_wrongly, sum.missed, sum.false_detections,
@@ -93,6 +101,32 @@ TEST(FaultHandling, TenMinutesFaultFreeWithRealisticSensingRaiseNothing) {
   EXPECT_TRUE(m.finite);
   EXPECT_LT(m.detected_at_s, 0.0) << m.detected_code << " on joint " << m.detected_joint;
   EXPECT_EQ(m.final_mode, "fully_actuated");
+}
+
+TEST(Soak, OneSimulatedHourWithoutAFalseDetection) {
+  // `tdvdc soak` for 1 h: 450 fault-free 8 s segments of the realistic detect scenario (its fault
+  // removed), each with its own encoder-noise seed, an unmodelled payload of 0-3 kg and torque
+  // feedback on or off, every detector with d and its wrist probe (docs/fault_monitor.md, "Soak").
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic_detect.yaml");
+  app::SoakOptions o;
+  o.hours = 1.0;
+  const app::SoakResult r = app::runSoak(s, o);
+  std::printf("soak: %.3f simulated h, %d segments, %ld cycles, %.1f s wall, %.1f s CPU (%.3g cycles per CPU second) on %u "
+              "threads; %zu false detections, %llu warnings; probe margins: min ratio %.3f, max boost %.3f; payload up to %.2f kg\n",
+              r.simulated_h, r.segments, r.cycles, r.wall_s, r.cpu_s, static_cast<double>(r.cycles) / r.cpu_s, r.threads,
+              r.false_detections.size(), static_cast<unsigned long long>(r.warnings), r.min_probe_ratio, r.max_probe_boost,
+              r.max_payload_kg);
+  EXPECT_GE(r.simulated_h, 1.0);
+  EXPECT_EQ(r.segments, 450);
+  EXPECT_GT(r.max_payload_kg, 2.9) << "the payloads span 0-3 kg";
+  EXPECT_TRUE(r.errors.empty()) << r.errors.front();
+  for (const app::SoakFalseDetection& d : r.false_detections) {
+    ADD_FAILURE() << "segment " << d.segment << " (seed " << d.params.noise_seed << ", payload " << d.params.payload_kg
+                  << " kg, torque feedback " << d.params.torque_feedback << "): " << d.code << " on joint " << d.joint
+                  << " at cycle " << d.cycle << "; residual " << d.residual_Nm << " N m, effectiveness "
+                  << d.effectiveness_Nm << " N m, probe ratio " << d.probe_ratio << ", boost " << d.probe_boost;
+  }
+  EXPECT_EQ(r.falsePerHour(), 0.0);
 }
 
 }  // namespace
