@@ -15,13 +15,39 @@ add_library(tdvdc_sim_config config/scenario_file.cpp config/run_file.cpp)
 target_link_libraries(tdvdc_sim_config PUBLIC tdvdc_config sim_hal PRIVATE tdvdc_warnings)
 
 # The simulated-time runs behind `tdvdc scenario` and `tdvdc tune` (tests use them too).
-add_library(tdvdc_app src/firmware_loop.cpp src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/monitor_bench.cpp src/telemetry_log.cpp)
+add_library(tdvdc_app src/firmware_loop.cpp src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/monitor_bench.cpp src/telemetry_log.cpp src/progress.cpp)
 target_include_directories(tdvdc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tdvdc_app PUBLIC tdvdc_sim_config tdvdc_config sim_hal hal firmware Threads::Threads PRIVATE nlohmann_json::nlohmann_json tdvdc_warnings)
 
 add_executable(tdvdc src/main.cpp src/demo.cpp)
 target_link_libraries(tdvdc PRIVATE tdvdc_app tdvdc_warnings)
 target_compile_definitions(tdvdc PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
+
+# The programs' command lines (app/src/cli.hpp, docs/cli.md): CLI11, header-only (Debian
+# libcli11-dev). The target-only build configures this directory but builds no program from it, so
+# it needs no CLI11 (the cross build has no arm64 CLI11).
+if(NOT TDVDC_TARGET_ONLY)
+  find_package(CLI11 2.1 CONFIG REQUIRED)
+  target_link_libraries(tdvdc_app PUBLIC CLI11::CLI11)
+endif()
+# `tdvdc --version`: the project version and the source's git commit at configure time ("unknown"
+# outside a git checkout, e.g. a tarball; re-run cmake to refresh it after committing).
+set(TDVDC_GIT_COMMIT unknown)
+find_package(Git QUIET)
+if(Git_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --show-toplevel WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                  OUTPUT_VARIABLE _git_top OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _git_rc ERROR_QUIET)
+  # Only this project's own checkout: a tarball unpacked inside another repository is "unknown".
+  if(_git_rc EQUAL 0 AND _git_top STREQUAL PROJECT_SOURCE_DIR)
+    execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                    OUTPUT_VARIABLE _git_describe OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _git_rc ERROR_QUIET)
+    if(_git_rc EQUAL 0 AND NOT _git_describe STREQUAL "")
+      set(TDVDC_GIT_COMMIT ${_git_describe})
+    endif()
+  endif()
+endif()
+set_property(SOURCE src/main.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+             TDVDC_VERSION="${PROJECT_VERSION}" TDVDC_GIT_COMMIT="${TDVDC_GIT_COMMIT}")
 
 # Wake-up latency: the cyclictest harness and the percentile definition our loop shares with it.
 add_library(tdvdc_cyclictest src/cyclictest.cpp)

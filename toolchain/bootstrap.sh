@@ -9,6 +9,7 @@ packages=(
   libmujoco-dev                     # sim_hal: MuJoCo 2.2.2 plant
   libyaml-cpp-dev                   # model / scenario files (docs/model_format.md says why)
   nlohmann-json3-dev                # the JSON outputs: escaped strings, round-trip numbers (docs/results_format.md)
+  libcli11-dev                      # the programs' command lines: CLI11 2.1, header-only (docs/cli.md)
   libgtest-dev libgmock-dev         # tests
   liborocos-kdl-dev                 # tdvdc-bench: Orocos KDL, the inverse-dynamics peer
   rt-tests                          # tdvdc-bench: cyclictest, the wake-up latency reference

@@ -1,52 +1,117 @@
 #include "cli.hpp"
 
-#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <vector>
 
 namespace tdvdc::app {
 
-Options::Options(const std::vector<std::string>& args, const std::vector<std::string>& valued,
-                 const std::vector<std::string>& flags) {
-  auto known = [](const std::vector<std::string>& list, const std::string& k) {
-    return std::find(list.begin(), list.end(), k) != list.end();
-  };
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (known(flags, a)) {
-      values_[a].assign(1, '1');  // not = "1": GCC 12 -Wrestrict false positive (bug 105329)
-    } else if (known(valued, a)) {
-      if (i + 1 >= args.size()) throw UsageError("option " + a + " needs a value");
-      values_[a] = args[++i];
-    } else {
-      std::string allowed;
-      // append() rather than operator+ chains: GCC 12 warns falsely on those (bug 105329).
-      for (const auto& k : valued) allowed.append(" ").append(k).append(" <value>");
-      for (const auto& k : flags) allowed.append(" ").append(k);
-      throw UsageError("unknown argument '" + a + "'; allowed:" + allowed);
+namespace {
+
+std::string g(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+// The whole string as a finite double, or false.
+bool parseNumber(const std::string& s, double& v) {
+  std::size_t used = 0;
+  try {
+    v = std::stod(s, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  return used == s.size() && std::isfinite(v);
+}
+
+CLI::Validator rangeCheck(double lo, double hi, bool whole) {
+  const std::string what = std::string(whole ? "a whole number" : "a number") + " in [" + g(lo) + ", " + g(hi) + "]";
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        double v = 0.0;
+        if (!parseNumber(s, v) || v < lo || v > hi || (whole && v != std::floor(v))) {
+          return "'" + s + "': expected " + what;
+        }
+        return {};
+      },
+      "");  // no description: the option's help line says the range and the unit
+}
+
+// The subcommand the user named (the deepest parsed one), or the top App.
+const CLI::App* parsedCommand(const CLI::App& top) {
+  const CLI::App* at = &top;
+  for (bool deeper = true; deeper;) {
+    deeper = false;
+    for (const CLI::App* sub : at->get_subcommands([](const CLI::App* s) { return s->parsed(); })) {
+      at = sub;
+      deeper = true;
+      break;
     }
   }
+  return at;
 }
 
-std::string Options::get(const std::string& key, const std::string& fallback) const {
-  const auto it = values_.find(key);
-  return it == values_.end() ? fallback : it->second;
+std::string commandPath(const CLI::App& top, const CLI::App* cmd) {
+  std::string path = cmd->get_name();
+  for (const CLI::App* p = cmd->get_parent(); p != nullptr; p = p->get_parent()) path = p->get_name() + " " + path;
+  return cmd == &top ? top.get_name() : path;
 }
 
-double Options::getDouble(const std::string& key, double fallback, double lo, double hi) const {
-  const auto it = values_.find(key);
-  if (it == values_.end()) return fallback;
-  std::size_t used = 0;
-  double v = 0.0;
-  try {
-    v = std::stod(it->second, &used);
-  } catch (const std::exception&) {
-    used = 0;
+}  // namespace
+
+void configureApp(CLI::App& app) {
+  app.get_formatter()->column_width(30);
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+}
+
+CLI::Validator numberIn(double lo, double hi) { return rangeCheck(lo, hi, false); }
+CLI::Validator wholeNumberIn(double lo, double hi) { return rangeCheck(lo, hi, true); }
+
+CLI::Validator oneOf(std::initializer_list<const char*> allowed) {
+  std::vector<std::string> list(allowed.begin(), allowed.end());
+  std::string joined;
+  for (const std::string& a : list) joined.append(joined.empty() ? "" : " or ").append(a);
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        for (const std::string& a : list) {
+          if (s == a) return {};
+        }
+        return "'" + s + "': expected " + joined;
+      },
+      "");
+}
+
+std::string withDefault(const std::string& what, double value) { return what + " (default " + g(value) + ")"; }
+std::string withDefault(const std::string& what, const std::string& value) { return what + " (default " + value + ")"; }
+
+int reportParseError(const CLI::App& top, const CLI::ParseError& e) {
+  if (e.get_exit_code() == 0) {  // --help, --version: CLI11 prints them on stdout
+    return top.exit(e);
   }
-  if (used != it->second.size() || !std::isfinite(v) || v < lo || v > hi) {
-    throw UsageError("option " + key + " = '" + it->second + "': expected a number in [" +
-                     std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  const CLI::App* cmd = parsedCommand(top);
+  const std::string who = commandPath(top, cmd);
+  std::string message = e.what();
+  if (dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr) {
+    // CLI11 says what was not expected (in reverse order); the hand-written parser also said what
+    // is allowed: keep that.
+    std::string given;
+    for (const std::string& r : top.remaining(true)) given.append(given.empty() ? "'" : " '").append(r).append("'");
+    std::string allowed;
+    if (cmd == &top) {
+      for (const CLI::App* sub : top.get_subcommands({})) allowed.append(allowed.empty() ? "" : ", ").append(sub->get_name());
+      message = "unknown command or argument " + given + "; commands: " + allowed;
+    } else {
+      for (const CLI::Option* o : cmd->get_options()) {
+        if (o->get_name() == "--help") continue;
+        allowed.append(allowed.empty() ? "" : ", ").append(o->get_positional() ? o->get_name(true) : o->get_name());
+        if (!o->get_positional() && o->get_type_size() != 0) allowed.append(" ").append(o->get_type_name());
+      }
+      message = "unknown argument " + given + "; allowed: " + (allowed.empty() ? std::string("none") : allowed);
+    }
   }
-  return v;
+  std::fprintf(stderr, "%s: %s\n(%s --help lists the options)\n", who.c_str(), message.c_str(), who.c_str());
+  return kExitBadInput;
 }
 
 }  // namespace tdvdc::app

@@ -9,6 +9,7 @@
 
 #include "json_out.hpp"
 #include "parallel_for.hpp"
+#include "progress.hpp"
 #include "report.hpp"
 #include "runner.hpp"
 #include "tdvdc/firmware/fault_codes.hpp"
@@ -147,6 +148,7 @@ std::vector<FaultCase> computeFaultMatrix(const config::Scenario& base, const Fa
       }
     }
   }
+  Progress progress("fault-matrix", jobs.size(), "cases", o.progress);
   parallelFor(jobs.size(), [&](std::size_t i) {
     Job& c = jobs[i];
     config::Scenario s = base;
@@ -167,6 +169,7 @@ std::vector<FaultCase> computeFaultMatrix(const config::Scenario& base, const Fa
     } catch (const std::exception& e) {
       c.error = e.what();
     }
+    progress.tick();
   });
   std::vector<FaultCase> cases;
   cases.reserve(jobs.size());
@@ -196,7 +199,9 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   const std::string path = o.out_dir + "/fault_matrix.json";
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
-  std::printf("%5s %-24s %6s %7s %8s %8s %-26s %5s %-9s %-10s %-10s %-9s %11s %11s %9s %10s %-16s\n", "joint", "kind",
+  // With json, stdout carries the JSON document only; the closing summary line goes to stderr.
+  FILE* const text = o.json ? nullptr : stdout;
+  if (text != nullptr) std::fprintf(text, "%5s %-24s %6s %7s %8s %8s %-26s %5s %-9s %-10s %-10s %-9s %11s %11s %9s %10s %-16s\n", "joint", "kind",
               "torque", "t_f [s]", "detected", "latency", "code", "on", "isolation", "expected", "reaction", "outcome",
               "post [mm]", "max [mm]", "stop [s]", "drift[rad]", "infeasible");
   Json json_cases = Json::array();
@@ -204,13 +209,13 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
     const FaultCase& c = cases[i];
     const char* isolation = c.joint == 0 ? "-" : !c.detected ? "missed" : c.isolation_correct ? "correct" : "WRONG";
     const std::string taken = c.reaction_correct ? c.reaction_taken : c.reaction_taken + "(!)";
-    std::printf("%5d %-24s %6s %7.2f %8s %8ld %-26s %5d %-9s %-10s %-10s %-9s %11s %11s %9.3f %10.4f %-16s\n", c.joint,
+    if (text != nullptr) std::fprintf(text, "%5d %-24s %6s %7.2f %8s %8ld %-26s %5d %-9s %-10s %-10s %-9s %11s %11s %9.3f %10.4f %-16s\n", c.joint,
                 c.kind.c_str(), c.torque_feedback ? "yes" : "no", c.t_fault_s, c.detected ? "yes" : "no",
                 c.detection_latency_cycles, c.fault_code.c_str(), c.isolated_joint, isolation,
                 c.reaction_expected.c_str(), taken.c_str(), c.outcome.c_str(),
                 millimetresOrDash(c.post_fault_cart_rmse_m, 4).c_str(), millimetresOrDash(c.max_cart_err_m, 4).c_str(),
                 c.stop_time_s, c.stop_drift_rad, c.infeasible_reason.c_str());
-    if (!c.error.empty()) std::printf("      error: %s\n", c.error.c_str());
+    if (text != nullptr && !c.error.empty()) std::fprintf(text, "      error: %s\n", c.error.c_str());
     json_cases.push_back({
         {"joint", c.joint},
         {"kind", c.kind},
@@ -250,7 +255,8 @@ int runFaultMatrix(const config::Scenario& base, const FaultMatrixOptions& o) {
   f << jsonText(j);
   f.close();
   if (!f) throw std::runtime_error("cannot write " + path);
-  std::printf(
+  if (o.json) std::fputs(jsonText(j).c_str(), stdout);
+  std::fprintf(o.json ? stderr : stdout,
       "\n%d cases (%d with a fault): %d isolated correctly, %d isolated wrongly, %d missed, %d false detections, "
       "%d wrong reactions, %d lost; wrote %s\n",
       s.cases, s.faults, s.isolated_correctly, s.isolated_wrongly, s.missed, s.false_detections, s.reactions_wrong, s.lost,

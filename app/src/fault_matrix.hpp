@@ -14,6 +14,8 @@ struct FaultMatrixOptions {
   std::string out_dir;
   std::vector<double> fault_times_s = {2.0, 3.5, 5.0};
   double envelope_m = 0.005;  // "tracking": post-fault max Cartesian error within this
+  bool progress = false;      // a progress line on stderr while the cases run (progress.hpp)
+  bool json = false;          // runFaultMatrix: fault_matrix.json's document on stdout instead of the table
 };
 
 // One case of the matrix, judged.
@@ -68,7 +70,8 @@ struct FaultMatrixSummary {
 std::vector<FaultCase> computeFaultMatrix(const config::Scenario& scenario, const FaultMatrixOptions& options);
 FaultMatrixSummary summarize(const std::vector<FaultCase>& cases);
 
-// `tdvdc fault-matrix`: computeFaultMatrix, the table on stdout, <out_dir>/fault_matrix.json.
+// `tdvdc fault-matrix`: computeFaultMatrix, the table (or with json the JSON document) on stdout,
+// <out_dir>/fault_matrix.json.
 int runFaultMatrix(const config::Scenario& scenario, const FaultMatrixOptions& options);
 
 }  // namespace tdvdc::app

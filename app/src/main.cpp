@@ -1,4 +1,8 @@
-// tdvdc: the command-line program (kUsage below has every option). Sub-commands:
+// tdvdc: the command-line program. Every command is a CLI11 subcommand registered by one add*()
+// function below (its options, their checks and help, and the runner that does the work);
+// `tdvdc --help`, `tdvdc help [COMMAND]` and `tdvdc COMMAND --help` print them. docs/cli.md has
+// every command, its options and the exit codes: 0 ok, 1 the run failed, 2 bad input (usage, or a
+// configuration / scenario / model file refused: every config::ConfigError).
 //   demo          the simulated arm holding a pose under gravity with PD + gravity compensation
 //                 while a joint's actuator dies (joint 5 by default; no fault handling)
 //   scenario      run every controller a scenario lists in simulated time: the main job
@@ -19,6 +23,10 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -35,6 +43,7 @@
 #include "fault_matrix.hpp"
 #include "faults_doc.hpp"
 #include "parallel_for.hpp"
+#include "progress.hpp"
 #include "report.hpp"
 #include "rt_run.hpp"
 #include "runner.hpp"
@@ -42,44 +51,25 @@
 #include "tune.hpp"
 #include "tdvdc/sim_hal/mjcf.hpp"
 
+#ifndef TDVDC_VERSION
+#define TDVDC_VERSION "unknown"
+#endif
+#ifndef TDVDC_GIT_COMMIT
+#define TDVDC_GIT_COMMIT "unknown"
+#endif
+
 namespace {
 
-constexpr const char* kUsage =
-    "usage: tdvdc <command> [options]\n"
-    "commands:\n"
-    "  demo [--plant-model F] [--nominal-model F] [--sensing ideal|realistic] [--duration S]\n"
-    "       [--fault-time S] [--fault-joint N]\n"
-    "       simulated UR10 holding a pose under gravity; joint N's actuator dies at S seconds\n"
-    "  scenario FILE --out DIR [--controllers a,b,...] [--no-plots]\n"
-    "       run the scenario's controllers in simulated time; print a table like the paper's\n"
-    "       Table 2 and write DIR/results.json, DIR/<controller>.csv and plots\n"
-    "  fault-matrix --scenario FILE --out DIR\n"
-    "       every joint x fault kind x 3 fault times, with and without torque feedback, plus fault-free\n"
-    "       runs, detected by the fault monitor and handled by the mode machine; print the table and write\n"
-    "       DIR/fault_matrix.json (docs/fault_monitor.md, docs/modes.md)\n"
-    "  tune --scenario FILE --controller NAME --out DIR\n"
-    "       the gain sweep behind the scenario gains (docs/tuning.md)\n"
-    "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
-    "  faults             print the fault-code table as markdown (docs/faults.md is this output)\n"
-    "  log2csv IN.tdlog OUT.csv  convert a binary telemetry log to CSV (docs/telemetry.md)\n"
-    "  run --config FILE [--simulated-cycles N] [--csv F] [--tdlog F] [--backend sim|socketcan]\n"
-    "      [--codec none|cia402]\n"
-    "       the controller at wall-clock rate through the real-time executive against the run\n"
-    "       file's drives (docs/run_format.md); with --simulated-cycles, N cycles in simulated\n"
-    "       time instead (no real-time set-up); --csv / --tdlog override the run file's telemetry\n"
-    "       files ('' for none), --backend / --codec its bus.backend / bus.codec\n"
-    "  drives --config FILE [--cycles N]\n"
-    "       serve the run file's six simulated drives as CiA 402 nodes on its CAN interface\n"
-    "       (lockstep) until SIGINT / SIGTERM, the master's NMT stop or N SYNCs (docs/socketcan.md)\n"
-    "  budget FILE        the CAN bus budget of the run file's interfaces; exit 1 when over 100 %\n"
-    "  decode LOG [--config FILE] [--csv | --json]\n"
-    "       a candump -l / -L log ('-': stdin), each frame decoded per docs/protocol.md in engineering\n"
-    "       units (scaling from the run file's bus section, else the defaults); exit 1 on bad lines\n"
-    "  csvdiff A.csv B.csv [--tolerance X] [--all]\n"
-    "       per-column max difference of two telemetry CSVs; exit 1 beyond X (default 0)\n"
-    "  help               this text\n";
+namespace app = tdvdc::app;
+namespace config = tdvdc::config;
 
 const std::string kDataDir = TDVDC_DATA_DIR;
+
+// One command: its CLI11 subcommand and what runs when it was given (after a clean parse).
+struct Command {
+  CLI::App* cli = nullptr;
+  std::function<int()> run;
+};
 
 std::vector<std::string> splitList(const std::string& s) {
   std::vector<std::string> out;
@@ -93,216 +83,404 @@ std::vector<std::string> splitList(const std::string& s) {
   return out;
 }
 
+std::string joined(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) out.append(out.empty() ? "" : ", ").append(s);
+  return out;
+}
+
+// --quiet: no progress line (there is none either when stderr is not a terminal).
+CLI::Option* addQuiet(CLI::App* c, bool& quiet) {
+  return c->add_flag("--quiet", quiet, "no progress line on stderr (none is printed when stderr is not a terminal)");
+}
+
+// ---- demo ---------------------------------------------------------------------------------------
+
+Command addDemo(CLI::App& top) {
+  auto o = std::make_shared<app::DemoOptions>();
+  o->plant_model_path = kDataDir + "/models/ur10_cb3.yaml";
+  o->nominal_model_path = kDataDir + "/models/ur10_paper_table1.yaml";
+  auto sensing = std::make_shared<std::string>("ideal");
+  auto joint = std::make_shared<double>(o->fault_joint);
+  CLI::App* c = top.add_subcommand(
+      "demo", "simulated UR10 holding a pose; one joint's actuator dies (no fault handling)");
+  c->footer("PD + gravity compensation holds a pose under gravity; joint N's actuator dies at S seconds.");
+  c->add_option("--plant-model", o->plant_model_path, app::withDefault("model file of the simulated plant", "docs/models/ur10_cb3.yaml"))
+      ->type_name("F");
+  c->add_option("--nominal-model", o->nominal_model_path,
+                app::withDefault("model file the controller uses", "docs/models/ur10_paper_table1.yaml"))
+      ->type_name("F");
+  c->add_option("--sensing", *sensing, app::withDefault("ideal or realistic sensors", *sensing))
+      ->type_name("ideal|realistic")
+      ->check(app::oneOf({"ideal", "realistic"}));
+  c->add_option("--duration", o->duration_s, app::withDefault("simulated seconds, 0..3600", o->duration_s))
+      ->type_name("S")
+      ->check(app::numberIn(0.0, 3600.0));
+  c->add_option("--fault-time", o->fault_time_s, app::withDefault("when the actuator dies, simulated s, 0..3600", o->fault_time_s))
+      ->type_name("S")
+      ->check(app::numberIn(0.0, 3600.0));
+  c->add_option("--fault-joint", *joint, app::withDefault("the joint whose actuator dies, 1..6", *joint))
+      ->type_name("N")
+      ->check(app::wholeNumberIn(1, 6));
+  return {c, [o, sensing, joint] {
+            o->realistic = *sensing == "realistic";
+            o->fault_joint = static_cast<int>(*joint);
+            return app::runDemo(*o);
+          }};
+}
+
+// ---- scenario -----------------------------------------------------------------------------------
+
+struct ScenarioArgs {
+  std::string file, out, controllers;
+  bool no_plots = false, quiet = false, json = false;
+};
+
 // Runs the given controllers of a scenario, in parallel over the machine's cores.
-std::vector<tdvdc::app::RunResult> runAll(const tdvdc::config::Scenario& s, const std::vector<std::string>& names) {
-  std::vector<tdvdc::app::RunResult> results(names.size());
-  tdvdc::app::parallelFor(names.size(), [&](std::size_t i) {
+std::vector<app::RunResult> runAll(const config::Scenario& s, const std::vector<std::string>& names, bool quiet) {
+  std::vector<app::RunResult> results(names.size());
+  app::Progress progress("scenario " + s.name, names.size(), "controllers", app::Progress::wanted(quiet));
+  app::parallelFor(names.size(), [&](std::size_t i) {
     try {
-      results[i] = tdvdc::app::runController(s, names[i]);
+      results[i] = app::runController(s, names[i]);
     } catch (const std::exception& e) {
+      progress.tick();
       throw std::runtime_error("controller " + names[i] + ": " + e.what());
     }
+    progress.tick();
   });
   return results;
 }
 
-int runScenario(const std::vector<std::string>& rest) {
-  if (rest.empty() || rest[0].rfind("--", 0) == 0) throw tdvdc::app::UsageError("scenario needs a scenario file");
-  const std::vector<std::string> opts_args(rest.begin() + 1, rest.end());
-  const tdvdc::app::Options opt(opts_args, {"--out", "--controllers"}, {"--no-plots"});
-  if (!opt.has("--out")) throw tdvdc::app::UsageError("scenario needs --out DIR");
-  const tdvdc::config::Scenario s = tdvdc::config::loadScenario(rest[0]);
-  std::vector<std::string> names = s.firmware.controllers.names();
-  if (opt.has("--controllers")) {
-    names = splitList(opt.get("--controllers", ""));
+int runScenario(const ScenarioArgs& a, bool controllers_given) {
+  const config::Scenario s = config::loadScenario(a.file);
+  const std::vector<std::string> listed = s.firmware.controllers.names();
+  std::vector<std::string> names = listed;
+  if (controllers_given) {
+    names = splitList(a.controllers);
     for (const std::string& n : names) {
-      const auto listed = s.firmware.controllers.names();
       if (std::find(listed.begin(), listed.end(), n) == listed.end()) {
-        std::string all;
-        for (const auto& l : listed) all += (all.empty() ? "" : ", ") + l;
-        throw tdvdc::app::UsageError("option --controllers: '" + n + "' is not listed in " + rest[0] + " (listed: " + all + ")");
+        throw app::UsageError("scenario: --controllers: '" + n + "' is not listed in " + a.file + " (listed: " + joined(listed) + ")");
       }
     }
   }
-  const std::string out = opt.get("--out", "");
-  std::filesystem::create_directories(out);
+  std::filesystem::create_directories(a.out);
   const auto wall0 = std::chrono::steady_clock::now();
-  const std::vector<tdvdc::app::RunResult> results = runAll(s, names);
+  const std::vector<app::RunResult> results = runAll(s, names, a.quiet);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  tdvdc::app::printTable(s, results);
-  tdvdc::app::writeResultsJson(s, results, out + "/results.json");
-  for (const auto& r : results) tdvdc::app::writeSeriesCsv(r, out + "/" + r.controller + ".csv");
-  std::printf("\n%zu controllers x %.1f s simulated in %.2f s wall (%.1fx real time); wrote %s/results.json and CSVs\n",
-              results.size(), s.experiment.duration_s, wall, static_cast<double>(results.size()) * s.experiment.duration_s / wall, out.c_str());
-  bool plots_ok = true;
-  if (!opt.has("--no-plots")) {
-    plots_ok = tdvdc::app::writePlots(s, results, out);
-    if (plots_ok) std::printf("plots: %s/<controller>_{joint_errors,cartesian,torques}.png, cartesian_error_all.png\n", out.c_str());
+  const std::string results_path = a.out + "/results.json";
+  if (!a.json) app::printTable(s, results);
+  app::writeResultsJson(s, results, results_path);
+  for (const auto& r : results) app::writeSeriesCsv(r, a.out + "/" + r.controller + ".csv");
+  if (a.json) {  // stdout: results.json's document, nothing else; the notes below go to stderr
+    std::ifstream in(results_path);
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (!in) throw std::runtime_error("cannot read back " + results_path);
+    std::fputs(text.str().c_str(), stdout);
   }
-  return plots_ok ? 0 : 1;
+  FILE* const notes = a.json ? stderr : stdout;
+  std::fprintf(notes, "\n%zu controllers x %.1f s simulated in %.2f s wall (%.1fx real time); wrote %s/results.json and CSVs\n",
+               results.size(), s.experiment.duration_s, wall, static_cast<double>(results.size()) * s.experiment.duration_s / wall,
+               a.out.c_str());
+  bool plots_ok = true;
+  if (!a.no_plots) {
+    plots_ok = app::writePlots(s, results, a.out);
+    if (plots_ok) std::fprintf(notes, "plots: %s/<controller>_{joint_errors,cartesian,torques}.png, cartesian_error_all.png\n", a.out.c_str());
+  }
+  return plots_ok ? app::kExitOk : app::kExitFailed;
 }
 
-int run(const std::vector<std::string>& args) {
-  if (args.empty() || args[0] == "help" || args[0] == "--help" || args[0] == "-h") {
-    std::fputs(kUsage, stdout);
-    return args.empty() ? 2 : 0;
-  }
-  const std::string command = args[0];
-  const std::vector<std::string> rest(args.begin() + 1, args.end());
-  if (command == "demo") {
-    const tdvdc::app::Options opt(rest, {"--plant-model", "--nominal-model", "--sensing", "--duration",
-                                         "--fault-time", "--fault-joint"}, {});
-    tdvdc::app::DemoOptions d;
-    d.plant_model_path = opt.get("--plant-model", kDataDir + "/models/ur10_cb3.yaml");
-    d.nominal_model_path = opt.get("--nominal-model", kDataDir + "/models/ur10_paper_table1.yaml");
-    const std::string sensing = opt.get("--sensing", "ideal");
-    if (sensing != "ideal" && sensing != "realistic") {
-      throw tdvdc::app::UsageError("option --sensing = '" + sensing + "': expected ideal or realistic");
+Command addScenario(CLI::App& top) {
+  auto a = std::make_shared<ScenarioArgs>();
+  CLI::App* c = top.add_subcommand(
+      "scenario", "the main job: a scenario's controllers in simulated time, table and results.json");
+  c->footer("Runs the scenario's controllers in parallel in simulated time; prints a table like the paper's\n"
+            "Table 2 and writes DIR/results.json, DIR/<controller>.csv and plots (docs/results_format.md).");
+  c->add_option("FILE", a->file, "the scenario file (docs/scenario_format.md)")->type_name("")->required();
+  c->add_option("--out", a->out, "output directory (created)")->type_name("DIR")->required();
+  CLI::Option* controllers =
+      c->add_option("--controllers", a->controllers, "comma-separated controllers to run (default: all the scenario lists)")
+          ->type_name("a,b,...");
+  c->add_flag("--no-plots", a->no_plots, "write no gnuplot figures");
+  addQuiet(c, a->quiet);
+  c->add_flag("--json", a->json, "print results.json's document on stdout instead of the table (notes go to stderr)");
+  return {c, [a, controllers] { return runScenario(*a, controllers->count() > 0); }};
+}
+
+// ---- fault-matrix, tune ---------------------------------------------------------------------------
+
+Command addFaultMatrix(CLI::App& top) {
+  auto o = std::make_shared<app::FaultMatrixOptions>();
+  auto file = std::make_shared<std::string>();
+  auto quiet = std::make_shared<bool>(false);
+  CLI::App* c = top.add_subcommand(
+      "fault-matrix", "every joint x fault kind x fault time through the fault monitor and mode machine");
+  c->footer("Every joint x fault kind x 3 fault times, with and without torque feedback, plus fault-free\n"
+            "runs (182 cases), detected by the fault monitor and handled by the mode machine, in simulated\n"
+            "time; prints the table and writes DIR/fault_matrix.json (docs/fault_monitor.md, docs/modes.md).");
+  c->add_option("--scenario", *file, "the scenario file whose trajectory and plant the cases use")->type_name("FILE")->required();
+  c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
+  addQuiet(c, *quiet);
+  c->add_flag("--json", o->json, "print fault_matrix.json's document on stdout instead of the table (the summary line goes to stderr)");
+  return {c, [o, file, quiet] {
+            const config::Scenario s = config::loadScenario(*file);
+            if (!s.firmware.controllers.td_vdc) {
+              throw config::ConfigError(*file + ": controllers: fault-matrix runs td_vdc, which the scenario does not list");
+            }
+            o->progress = app::Progress::wanted(*quiet);
+            return app::runFaultMatrix(s, *o);
+          }};
+}
+
+Command addTune(CLI::App& top) {
+  auto o = std::make_shared<app::TuneOptions>();
+  auto file = std::make_shared<std::string>();
+  auto quiet = std::make_shared<bool>(false);
+  CLI::App* c = top.add_subcommand("tune", "the gain sweep behind a scenario's gains (docs/tuning.md)");
+  c->footer("Prints the candidates ranked and writes DIR/tuning_<controller>.json; exit 1 if no candidate is finite.");
+  c->add_option("--scenario", *file, "the scenario file")->type_name("FILE")->required();
+  c->add_option("--controller", o->controller, "the controller to tune")
+      ->type_name("td_vdc|smc_pflc|ctc|pd_g")
+      ->required()
+      ->check(app::oneOf({"td_vdc", "smc_pflc", "ctc", "pd_g"}));
+  c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
+  addQuiet(c, *quiet);
+  return {c, [o, file, quiet] {
+            const config::Scenario s = config::loadScenario(*file);
+            const std::vector<std::string> listed = s.firmware.controllers.names();
+            if (std::find(listed.begin(), listed.end(), o->controller) == listed.end()) {
+              throw app::UsageError("tune: --controller: '" + o->controller + "' is not listed in " + *file + " (listed: " +
+                                    joined(listed) + ")");
+            }
+            o->progress = app::Progress::wanted(*quiet);
+            return app::runTune(s, *o);
+          }};
+}
+
+// ---- mjcf, faults, log2csv -------------------------------------------------------------------------
+
+Command addMjcf(CLI::App& top) {
+  auto model = std::make_shared<std::string>(kDataDir + "/models/ur10_cb3.yaml");
+  CLI::App* c = top.add_subcommand("mjcf", "print the MuJoCo model (MJCF XML) generated from a model file");
+  c->add_option("--model", *model, app::withDefault("the model file", "docs/models/ur10_cb3.yaml"))->type_name("F");
+  return {c, [model] {
+            const auto m = config::loadRobotModel(*model);
+            std::fputs(tdvdc::sim::makeMjcf(m, tdvdc::sim::MjcfOptions{}).c_str(), stdout);
+            return app::kExitOk;
+          }};
+}
+
+Command addFaults(CLI::App& top) {
+  CLI::App* c = top.add_subcommand("faults", "print the fault-code table as markdown (docs/faults.md is this output)");
+  return {c, [] {
+            std::fputs(app::faultsMarkdown().c_str(), stdout);
+            return app::kExitOk;
+          }};
+}
+
+Command addLog2csv(CLI::App& top) {
+  auto in = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  CLI::App* c = top.add_subcommand("log2csv", "convert a binary telemetry log (tdlog) to CSV (docs/telemetry.md)");
+  c->add_option("IN.tdlog", *in, "the telemetry log")->type_name("")->required();
+  c->add_option("OUT.csv", *out, "the CSV to write")->type_name("")->required();
+  return {c, [in, out] { return app::convertTdlogToCsv(*in, *out); }};
+}
+
+// ---- run, drives, budget ------------------------------------------------------------------------
+
+struct RunArgs {
+  std::string config, csv, tdlog, backend, codec;
+  double simulated_cycles = 0;
+};
+
+int runRun(const RunArgs& a, const CLI::App& c) {
+  config::RunConfig rc = config::loadRunConfig(a.config);
+  const bool backend_given = c.count("--backend") > 0, codec_given = c.count("--codec") > 0;
+  if (backend_given || codec_given) {
+    config::BusBackend backend = rc.bus.backend;
+    config::BusCodec codec = rc.bus.codec;
+    if (backend_given) {
+      backend = a.backend == "sim" ? config::BusBackend::kSim : config::BusBackend::kSocketCan;
+      if (backend == config::BusBackend::kSocketCan) codec = config::BusCodec::kCia402;
     }
-    d.realistic = sensing == "realistic";
-    d.duration_s = opt.getDouble("--duration", 4.0, 0.0, 3600.0);
-    d.fault_time_s = opt.getDouble("--fault-time", 2.0, 0.0, 3600.0);
-    const double joint = opt.getDouble("--fault-joint", 5.0, 1.0, 6.0);
-    if (joint != static_cast<int>(joint)) {
-      throw tdvdc::app::UsageError("option --fault-joint: expected a joint number 1..6");
+    if (codec_given) codec = a.codec == "none" ? config::BusCodec::kNone : config::BusCodec::kCia402;
+    config::overrideBus(rc, backend, codec);
+  }
+  for (const std::string& w : rc.bus.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  if (c.count("--csv") > 0) rc.telemetry.csv_path = a.csv;
+  if (c.count("--tdlog") > 0) rc.telemetry.tdlog_path = a.tdlog;
+  const app::RtRunSummary summary = c.count("--simulated-cycles") > 0
+                                        ? app::runSimulated(rc, static_cast<std::uint64_t>(a.simulated_cycles))
+                                        : app::runRealtime(rc);
+  std::fputs(app::formatSummary(summary).c_str(), stdout);
+  return summary.telemetry_error.empty() && summary.flight_error.empty() ? app::kExitOk : app::kExitFailed;
+}
+
+Command addRun(CLI::App& top) {
+  auto a = std::make_shared<RunArgs>();
+  CLI::App* c = top.add_subcommand(
+      "run", "the controller through the real-time executive against a run file's drives");
+  c->footer("At wall-clock rate (docs/run_format.md, docs/executive.md); with --simulated-cycles, N cycles in\n"
+            "simulated time instead (no real-time set-up). Exit 1 if the telemetry or a flight recording\n"
+            "could not be written.");
+  c->add_option("--config", a->config, "the run file")->type_name("FILE")->required();
+  c->add_option("--simulated-cycles", a->simulated_cycles, "run N control cycles in simulated time, 1..1e9 (default: wall clock)")
+      ->type_name("N")
+      ->check(app::wholeNumberIn(1, 1e9));
+  c->add_option("--csv", a->csv, "telemetry CSV to write instead of the run file's telemetry.csv ('' for none)")->type_name("F");
+  c->add_option("--tdlog", a->tdlog, "binary telemetry log instead of the run file's telemetry.tdlog ('' for none)")->type_name("F");
+  c->add_option("--backend", a->backend, "override bus.backend (socketcan implies codec cia402)")
+      ->type_name("sim|socketcan")
+      ->check(app::oneOf({"sim", "socketcan"}));
+  c->add_option("--codec", a->codec, "override bus.codec")->type_name("none|cia402")->check(app::oneOf({"none", "cia402"}));
+  return {c, [a, c] { return runRun(*a, *c); }};
+}
+
+Command addDrives(CLI::App& top) {
+  auto file = std::make_shared<std::string>();
+  auto cycles = std::make_shared<double>(0);
+  CLI::App* c = top.add_subcommand(
+      "drives", "serve a run file's simulated drives as CiA 402 nodes on its CAN interfaces");
+  c->footer("Lockstep, until SIGINT / SIGTERM, the master's NMT stop or N SYNCs (docs/socketcan.md).\n"
+            "A run file whose bus.backend is sim is refused (exit 2).");
+  c->add_option("--config", *file, "the run file (bus.backend socketcan)")->type_name("FILE")->required();
+  c->add_option("--cycles", *cycles, "stop after N SYNCs, 1..1e12 (default: no limit)")->type_name("N")->check(app::wholeNumberIn(1, 1e12));
+  return {c, [file, cycles] {
+            const config::RunConfig rc = config::loadRunConfig(*file);
+            for (const std::string& w : rc.bus.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+            return app::serveDrives(rc, static_cast<std::uint64_t>(*cycles));
+          }};
+}
+
+Command addBudget(CLI::App& top) {
+  auto file = std::make_shared<std::string>();
+  CLI::App* c = top.add_subcommand("budget", "the CAN bus budget of a run file's interfaces");
+  c->footer("Exit 0 feasible, 1 an interface over 100 %, 2 bad input (docs/run_format.md).");
+  c->add_option("FILE", *file, "the run file")->type_name("")->required();
+  return {c, [file] {
+            config::RunLoadOptions lo;
+            lo.refuse_over_budget = false;  // the budget is what we print; over 100 % is exit 1, not a refusal
+            const config::RunConfig rc = config::loadRunConfig(*file, lo);
+            try {
+              return app::printBudget(rc);
+            } catch (const std::exception& e) {
+              throw app::UsageError(e.what());  // a bus the budget cannot be computed for: bad input
+            }
+          }};
+}
+
+// ---- decode, csvdiff ----------------------------------------------------------------------------
+
+Command addDecode(CLI::App& top) {
+  auto log = std::make_shared<std::string>();
+  auto file = std::make_shared<std::string>();
+  auto csv = std::make_shared<bool>(false);
+  auto json = std::make_shared<bool>(false);
+  CLI::App* c = top.add_subcommand(
+      "decode", "a candump log decoded per docs/protocol.md in engineering units");
+  c->footer("A candump -l / -L log; scaling from the run file's bus section, else the defaults.\n"
+            "Exit 1 if a line could not be decoded.");
+  c->add_option("LOG", *log, "the candump log ('-': stdin)")->type_name("")->required();
+  CLI::Option* cfg = c->add_option("--config", *file, "run file whose bus section gives the nodes and scaling")->type_name("FILE");
+  CLI::Option* as_csv = c->add_flag("--csv", *csv, "one CSV row per frame");
+  CLI::Option* as_json = c->add_flag("--json", *json, "one JSON object per frame (JSON Lines)");
+  as_csv->excludes(as_json);
+  return {c, [log, file, csv, json, cfg] {
+            const app::DecodeFormat format = *csv ? app::DecodeFormat::kCsv : *json ? app::DecodeFormat::kJson : app::DecodeFormat::kText;
+            config::RunLoadOptions lo;
+            lo.refuse_over_budget = false;  // only the scaling is read: an over-budget bus still decodes
+            const app::DecodeSetup setup =
+                cfg->count() > 0 ? app::decodeSetupFrom(config::loadRunConfig(*file, lo)) : app::defaultDecodeSetup();
+            return app::runDecode(*log, setup, format, stdout, stderr);
+          }};
+}
+
+Command addCsvdiff(CLI::App& top) {
+  auto a = std::make_shared<std::string>();
+  auto b = std::make_shared<std::string>();
+  auto tolerance = std::make_shared<double>(0.0);
+  auto all = std::make_shared<bool>(false);
+  CLI::App* c = top.add_subcommand("csvdiff", "per-column max difference of two telemetry CSVs");
+  c->footer("Exit 0 if every |a - b| <= X, 1 beyond it or if a file cannot be read or compared.");
+  c->add_option("A.csv", *a, "first CSV")->type_name("")->required();
+  c->add_option("B.csv", *b, "second CSV (same header)")->type_name("")->required();
+  c->add_option("--tolerance", *tolerance, app::withDefault("allowed |a - b| in each column's unit, >= 0", *tolerance))
+      ->type_name("X")
+      ->check(app::numberIn(0.0, 1e300));
+  c->add_flag("--all", *all, "print every column, not only those that differ");
+  return {c, [a, b, tolerance, all] { return app::runCsvDiff(*a, *b, *tolerance, *all); }};
+}
+
+// ---- the program ----------------------------------------------------------------------------------
+
+std::string versionText() {
+  return std::string("tdvdc ") + TDVDC_VERSION + " (git " + TDVDC_GIT_COMMIT + ")";
+}
+
+// The program's own help (top.help() would give that of the parsed subcommand, `help`).
+std::string topHelp(const CLI::App& top) { return top.get_formatter()->make_help(&top, "tdvdc", CLI::AppFormatMode::Normal); }
+
+int run(int argc, char** argv) {
+  CLI::App top("tdvdc: TD-VDC controller firmware for a UR10-class arm, its simulator and tools", "tdvdc");
+  app::configureApp(top);
+  top.set_version_flag("--version", versionText(), "print the version and git commit, and exit");
+  top.require_subcommand(0, 1);
+  // Each command is one add*() here; a new one (check-config, soak) is one more line.
+  std::vector<Command> commands = {
+      addDemo(top),   addScenario(top), addFaultMatrix(top), addTune(top),   addMjcf(top),   addFaults(top),
+      addLog2csv(top), addRun(top),     addDrives(top),      addBudget(top), addDecode(top), addCsvdiff(top),
+  };
+  std::string topic;
+  CLI::App* help = top.add_subcommand("help", "this text, or with COMMAND that command's options");
+  help->add_option("COMMAND", topic, "a command")->type_name("");
+  // After the commands: a subcommand inherits its parent's footer when it is added.
+  top.footer("Run 'tdvdc COMMAND --help' (or 'tdvdc help COMMAND') for a command's options.\n"
+             "Exit codes: 0 ok; 1 the run failed (diverged, infeasible, a fault in a run that must be\n"
+             "fault-free, an I/O error); 2 bad input (usage; a configuration, scenario or model file\n"
+             "refused). docs/cli.md has every command.");
+  try {
+    top.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app::reportParseError(top, e);
+  }
+  if (help->parsed()) {
+    if (topic.empty()) {
+      std::fputs(topHelp(top).c_str(), stdout);
+      return app::kExitOk;
     }
-    d.fault_joint = static_cast<int>(joint);
-    return tdvdc::app::runDemo(d);
-  }
-  if (command == "scenario") return runScenario(rest);
-  if (command == "fault-matrix") {
-    const tdvdc::app::Options opt(rest, {"--scenario", "--out"}, {});
-    for (const char* k : {"--scenario", "--out"}) {
-      if (!opt.has(k)) throw tdvdc::app::UsageError(std::string("fault-matrix needs ") + k);
-    }
-    tdvdc::app::FaultMatrixOptions fm;
-    fm.out_dir = opt.get("--out", "");
-    return tdvdc::app::runFaultMatrix(tdvdc::config::loadScenario(opt.get("--scenario", "")), fm);
-  }
-  if (command == "tune") {
-    const tdvdc::app::Options opt(rest, {"--scenario", "--controller", "--out"}, {});
-    for (const char* k : {"--scenario", "--controller", "--out"}) {
-      if (!opt.has(k)) throw tdvdc::app::UsageError(std::string("tune needs ") + k);
-    }
-    tdvdc::app::TuneOptions t;
-    t.controller = opt.get("--controller", "");
-    t.out_dir = opt.get("--out", "");
-    return tdvdc::app::runTune(tdvdc::config::loadScenario(opt.get("--scenario", "")), t);
-  }
-  if (command == "mjcf") {
-    const tdvdc::app::Options opt(rest, {"--model"}, {});
-    const auto model = tdvdc::config::loadRobotModel(opt.get("--model", kDataDir + "/models/ur10_cb3.yaml"));
-    std::fputs(tdvdc::sim::makeMjcf(model, tdvdc::sim::MjcfOptions{}).c_str(), stdout);
-    return 0;
-  }
-  if (command == "faults") {
-    const tdvdc::app::Options opt(rest, {}, {});  // no options: anything given is a usage error
-    std::fputs(tdvdc::app::faultsMarkdown().c_str(), stdout);
-    return 0;
-  }
-  if (command == "log2csv") {
-    if (rest.size() != 2 || rest[0].rfind("--", 0) == 0 || rest[1].rfind("--", 0) == 0) {
-      throw tdvdc::app::UsageError("log2csv needs an input .tdlog file and an output .csv file");
-    }
-    return tdvdc::app::convertTdlogToCsv(rest[0], rest[1]);
-  }
-  if (command == "run") {
-    const tdvdc::app::Options opt(rest, {"--config", "--simulated-cycles", "--csv", "--tdlog", "--backend", "--codec"}, {});
-    if (!opt.has("--config")) throw tdvdc::app::UsageError("run needs --config FILE");
-    tdvdc::config::RunConfig config = tdvdc::config::loadRunConfig(opt.get("--config", ""));
-    if (opt.has("--backend") || opt.has("--codec")) {
-      tdvdc::config::BusBackend backend = config.bus.backend;
-      tdvdc::config::BusCodec codec = config.bus.codec;
-      if (opt.has("--backend")) {
-        const std::string b = opt.get("--backend", "");
-        if (b != "sim" && b != "socketcan") throw tdvdc::app::UsageError("option --backend = '" + b + "': expected sim or socketcan");
-        backend = b == "sim" ? tdvdc::config::BusBackend::kSim : tdvdc::config::BusBackend::kSocketCan;
-        if (backend == tdvdc::config::BusBackend::kSocketCan) codec = tdvdc::config::BusCodec::kCia402;
+    for (const Command& c : commands) {
+      if (c.cli->get_name() == topic) {
+        std::fputs(c.cli->help("tdvdc").c_str(), stdout);
+        return app::kExitOk;
       }
-      if (opt.has("--codec")) {
-        const std::string k = opt.get("--codec", "");
-        if (k != "none" && k != "cia402") throw tdvdc::app::UsageError("option --codec = '" + k + "': expected none or cia402");
-        codec = k == "none" ? tdvdc::config::BusCodec::kNone : tdvdc::config::BusCodec::kCia402;
-      }
-      tdvdc::config::overrideBus(config, backend, codec);
     }
-    for (const std::string& w : config.bus.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-    if (opt.has("--csv")) config.telemetry.csv_path = opt.get("--csv", "");
-    if (opt.has("--tdlog")) config.telemetry.tdlog_path = opt.get("--tdlog", "");
-    tdvdc::app::RtRunSummary summary;
-    if (opt.has("--simulated-cycles")) {
-      const double n = opt.getDouble("--simulated-cycles", 0, 1, 1e9);
-      if (n != static_cast<double>(static_cast<long long>(n))) {
-        throw tdvdc::app::UsageError("option --simulated-cycles: expected a whole number of cycles");
-      }
-      summary = tdvdc::app::runSimulated(config, static_cast<std::uint64_t>(n));
-    } else {
-      summary = tdvdc::app::runRealtime(config);
-    }
-    std::fputs(tdvdc::app::formatSummary(summary).c_str(), stdout);
-    return summary.telemetry_error.empty() && summary.flight_error.empty() ? 0 : 1;
+    std::string names;
+    for (const Command& c : commands) names.append(names.empty() ? "" : ", ").append(c.cli->get_name());
+    std::fprintf(stderr, "tdvdc help: unknown command '%s'; commands: %s\n", topic.c_str(), names.c_str());
+    return app::kExitBadInput;
   }
-  if (command == "drives") {
-    const tdvdc::app::Options opt(rest, {"--config", "--cycles"}, {});
-    if (!opt.has("--config")) throw tdvdc::app::UsageError("drives needs --config FILE");
-    const double n = opt.getDouble("--cycles", 0, 1, 1e12);
-    if (n != static_cast<double>(static_cast<long long>(n))) {
-      throw tdvdc::app::UsageError("option --cycles: expected a whole number of SYNCs");
-    }
-    const tdvdc::config::RunConfig config = tdvdc::config::loadRunConfig(opt.get("--config", ""));
-    for (const std::string& w : config.bus.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-    return tdvdc::app::serveDrives(config, static_cast<std::uint64_t>(n));
+  for (const Command& c : commands) {
+    if (c.cli->parsed()) return c.run();
   }
-  if (command == "budget") {
-    if (rest.size() != 1 || rest[0].rfind("--", 0) == 0) throw tdvdc::app::UsageError("budget needs a run file (and nothing else)");
-    tdvdc::config::RunLoadOptions lo;
-    lo.refuse_over_budget = false;
-    tdvdc::config::RunConfig config;
-    try {
-      config = tdvdc::config::loadRunConfig(rest[0], lo);
-    } catch (const tdvdc::config::ConfigError& e) {
-      throw tdvdc::app::UsageError(e.what());  // bad input: exit 2 (1 is "over budget")
-    }
-    try {
-      return tdvdc::app::printBudget(config);
-    } catch (const std::exception& e) {
-      throw tdvdc::app::UsageError(e.what());
-    }
-  }
-  if (command == "decode") {
-    if (rest.empty() || rest[0].rfind("--", 0) == 0) throw tdvdc::app::UsageError("decode needs a candump log file ('-': stdin)");
-    const tdvdc::app::Options opt(std::vector<std::string>(rest.begin() + 1, rest.end()), {"--config"}, {"--csv", "--json"});
-    if (opt.has("--csv") && opt.has("--json")) throw tdvdc::app::UsageError("decode: --csv or --json, not both");
-    const tdvdc::app::DecodeFormat format = opt.has("--csv")    ? tdvdc::app::DecodeFormat::kCsv
-                                            : opt.has("--json") ? tdvdc::app::DecodeFormat::kJson
-                                                                : tdvdc::app::DecodeFormat::kText;
-    tdvdc::config::RunLoadOptions lo;
-    lo.refuse_over_budget = false;  // only the scaling is read: an over-budget bus still decodes
-    const tdvdc::app::DecodeSetup setup = opt.has("--config")
-                                              ? tdvdc::app::decodeSetupFrom(tdvdc::config::loadRunConfig(opt.get("--config", ""), lo))
-                                              : tdvdc::app::defaultDecodeSetup();
-    return tdvdc::app::runDecode(rest[0], setup, format, stdout, stderr);
-  }
-  if (command == "csvdiff") {
-    if (rest.size() < 2 || rest[0].rfind("--", 0) == 0 || rest[1].rfind("--", 0) == 0) {
-      throw tdvdc::app::UsageError("csvdiff needs two CSV files");
-    }
-    const tdvdc::app::Options opt(std::vector<std::string>(rest.begin() + 2, rest.end()), {"--tolerance"}, {"--all"});
-    return tdvdc::app::runCsvDiff(rest[0], rest[1], opt.getDouble("--tolerance", 0.0, 0.0, 1e300), opt.has("--all"));
-  }
-  throw tdvdc::app::UsageError("unknown command '" + command + "'\n" + kUsage);
+  std::fputs(topHelp(top).c_str(), stdout);  // no command: the usage, and "bad input"
+  return app::kExitBadInput;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
-    return run(std::vector<std::string>(argv + 1, argv + argc));
-  } catch (const tdvdc::app::UsageError& e) {
+    return run(argc, argv);
+  } catch (const app::UsageError& e) {
     std::fprintf(stderr, "tdvdc: %s\n", e.what());
-    return 2;
+    return app::kExitBadInput;
+  } catch (const config::ConfigError& e) {
+    std::fprintf(stderr, "tdvdc: error: %s\n", e.what());
+    return app::kExitBadInput;  // a configuration, scenario or model file refused (docs/cli.md)
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tdvdc: error: %s\n", e.what());
-    return 1;
+    return app::kExitFailed;
   }
 }

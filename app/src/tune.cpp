@@ -12,6 +12,7 @@
 
 #include "json_out.hpp"
 #include "parallel_for.hpp"
+#include "progress.hpp"
 #include "runner.hpp"
 
 namespace tdvdc::app {
@@ -108,16 +109,20 @@ int runTune(const config::Scenario& s, const TuneOptions& o) {
     throw std::invalid_argument("tune: scenario " + s.name + " does not list controller '" + o.controller + "'");
   }
   std::vector<Candidate> cands = grid(s, o.controller);
-  parallelFor(cands.size(), [&](std::size_t i) {
-    Candidate& c = cands[i];
-    const RunResult r = runController(c.scenario, o.controller, 10);
-    c.finite = r.metrics.finite;
-    c.within_limits = r.metrics.within_torque_limits;
-    c.post_fault_rmse_m = r.metrics.post_fault_cart_rmse_m;
-    c.converged = r.metrics.converged;
-    c.t_c_s = r.metrics.t_c_s;
-    c.objective_rad = c.finite ? r.metrics.max_active_err_after_tc_rad : std::numeric_limits<double>::infinity();
-  });
+  {  // the progress line ends before the table
+    Progress progress("tune " + o.controller, cands.size(), "candidates", o.progress);
+    parallelFor(cands.size(), [&](std::size_t i) {
+      Candidate& c = cands[i];
+      const RunResult r = runController(c.scenario, o.controller, 10);
+      c.finite = r.metrics.finite;
+      c.within_limits = r.metrics.within_torque_limits;
+      c.post_fault_rmse_m = r.metrics.post_fault_cart_rmse_m;
+      c.converged = r.metrics.converged;
+      c.t_c_s = r.metrics.t_c_s;
+      c.objective_rad = c.finite ? r.metrics.max_active_err_after_tc_rad : std::numeric_limits<double>::infinity();
+      progress.tick();
+    });
+  }
   std::vector<std::size_t> order(cands.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   // Lexicographic, the same for every controller (docs/tuning.md): finite, then settled before

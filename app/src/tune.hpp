@@ -12,6 +12,7 @@ namespace tdvdc::app {
 struct TuneOptions {
   std::string controller;
   std::string out_dir;
+  bool progress = false;  // a progress line on stderr while the candidates run (progress.hpp)
 };
 
 int runTune(const config::Scenario& scenario, const TuneOptions& options);
