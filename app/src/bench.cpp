@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "config/config_error.hpp"
 #include "monitor_bench.hpp"
 #include "config/model_file.hpp"
 #include "config/run_file.hpp"
@@ -315,25 +316,65 @@ struct BenchArgs {
   bool vcan_only = false;
 };
 
+// --help, --version or a bad command line: main returns this code (reportParseError printed why).
+struct ExitNow {
+  int code;
+};
+
 BenchArgs parseArgs(int argc, char** argv) {
-  const app::Options opt(std::vector<std::string>(argv + 1, argv + argc),
-                         {"--runs", "--sim-seconds", "--plant-model", "--scenario", "--cycles", "--cyclictest-seconds",
-                          "--run", "--rt-cycles", "--telemetry-seconds", "--telemetry-dir", "--wakeup-windows",
-                          "--vcan", "--vcan-cycles", "--vcan-run"},
-                         {"--json", "--no-cyclictest", "--vcan-only"});
   BenchArgs args;
-  args.json = opt.has("--json");
-  args.runs = static_cast<int>(opt.getDouble("--runs", 5, 1, 1000));
-  args.sim_seconds = opt.getDouble("--sim-seconds", 2.0, 0.01, 3600);
   args.data = TDVDC_DATA_DIR;
-  args.plant_model = config::loadRobotModel(opt.get("--plant-model", args.data + "/models/ur10_cb3.yaml"));
-  args.scenario = config::loadScenario(opt.get("--scenario", args.data + "/scenarios/paper_ur10_j5.yaml"));
-  args.cycles = static_cast<int>(opt.getDouble("--cycles", 20000, 1000, 1e7));
-  args.cyclictest_seconds = opt.getDouble("--cyclictest-seconds", 10.0, 0.01, 3600);
-  const double windows = opt.getDouble("--wakeup-windows", 10, 1, 1000);
-  if (windows != std::floor(windows)) {
-    throw app::UsageError("option --wakeup-windows = " + opt.get("--wakeup-windows", "") + ": expected a whole number");
+  double runs = 5, cycles = 20000, windows = 10, rt_cycles = 1e6, vcan_cycles = 20000;
+  std::string plant_model = args.data + "/models/ur10_cb3.yaml";
+  std::string scenario = args.data + "/scenarios/paper_ur10_j5.yaml";
+  std::string run = args.data + "/runs/paper_ur10_j5_rt.yaml";
+  args.vcan_run = args.data + "/runs/paper_ur10_j5_vcan.yaml";
+  args.sim_seconds = 2.0;
+  args.cyclictest_seconds = 10.0;
+  args.telemetry_seconds = 60.0;
+  bool no_cyclictest = false;
+  CLI::App cli("tdvdc-bench: the benchmarks behind docs/benchmarks.md", "tdvdc-bench");
+  app::configureApp(cli);
+  cli.footer("Exit 0 ok; 1 a measurement asked for (cyclictest, --vcan) could not be made; 2 bad input.");
+  cli.add_flag("--json", args.json, "one JSON document on stdout instead of the text lines");
+  cli.add_option("--runs", runs, app::withDefault("repetitions of the plant and inverse-dynamics timings, 1..1000", runs))
+      ->type_name("N")->check(app::wholeNumberIn(1, 1000));
+  cli.add_option("--sim-seconds", args.sim_seconds, app::withDefault("simulated s per plant timing run, 0.01..3600", args.sim_seconds))
+      ->type_name("S")->check(app::numberIn(0.01, 3600));
+  cli.add_option("--plant-model", plant_model, app::withDefault("model file of the plant", "docs/models/ur10_cb3.yaml"))->type_name("F");
+  cli.add_option("--scenario", scenario, app::withDefault("scenario of the control-step timing", "docs/scenarios/paper_ur10_j5.yaml"))
+      ->type_name("FILE");
+  cli.add_option("--cycles", cycles, app::withDefault("control steps timed, 1000..1e7", cycles))
+      ->type_name("N")->check(app::wholeNumberIn(1000, 1e7));
+  cli.add_option("--cyclictest-seconds", args.cyclictest_seconds,
+                 app::withDefault("wake-up measurement per side, s, 0.01..3600", args.cyclictest_seconds))
+      ->type_name("S")->check(app::numberIn(0.01, 3600));
+  cli.add_option("--wakeup-windows", windows, app::withDefault("windows the wake-up measurement is split in, 1..1000", windows))
+      ->type_name("N")->check(app::wholeNumberIn(1, 1000));
+  cli.add_flag("--no-cyclictest", no_cyclictest, "skip the wake-up comparison with cyclictest");
+  cli.add_option("--run", run, app::withDefault("run file of the real-time cycle timing", "docs/runs/paper_ur10_j5_rt.yaml"))->type_name("FILE");
+  cli.add_option("--rt-cycles", rt_cycles, app::withDefault("real-time cycles timed, 1000..1e8", rt_cycles))
+      ->type_name("N")->check(app::wholeNumberIn(1000, 1e8));
+  cli.add_option("--telemetry-seconds", args.telemetry_seconds,
+                 app::withDefault("telemetry drop measurement, s, 0..3600 (0: skip)", args.telemetry_seconds))
+      ->type_name("S")->check(app::numberIn(0, 3600));
+  CLI::Option* telemetry_dir = cli.add_option("--telemetry-dir", args.telemetry_dir, "keep the telemetry files there (default: a temporary directory)")
+      ->type_name("DIR");
+  CLI::Option* vcan = cli.add_option("--vcan", args.vcan, app::withDefault("CAN interface of the vcan round trip", args.vcan))->type_name("IF");
+  cli.add_option("--vcan-cycles", vcan_cycles, app::withDefault("cycles of the vcan round trip, 10..1e8", vcan_cycles))
+      ->type_name("N")->check(app::wholeNumberIn(10, 1e8));
+  cli.add_option("--vcan-run", args.vcan_run, app::withDefault("run file of the vcan round trip", "docs/runs/paper_ur10_j5_vcan.yaml"))
+      ->type_name("FILE");
+  cli.add_flag("--vcan-only", args.vcan_only, "measure the vcan round trip only");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    throw ExitNow{app::reportParseError(cli, e)};
   }
+  args.runs = static_cast<int>(runs);
+  args.plant_model = config::loadRobotModel(plant_model);
+  args.scenario = config::loadScenario(scenario);
+  args.cycles = static_cast<int>(cycles);
   args.wakeup_windows = static_cast<int>(windows);
   // At least 100 wake-ups per window, so that a window's p99 is a sample and not its max.
   if (args.cyclictest_seconds / args.wakeup_windows * 1e6 / kLoopPeriod_us < 100.0) {
@@ -344,17 +385,12 @@ BenchArgs parseArgs(int argc, char** argv) {
                   args.cyclictest_seconds, args.wakeup_windows, kLoopPeriod_us, 100 * kLoopPeriod_us * 1e-6);
     throw app::UsageError(b);
   }
-  args.run_config = config::loadRunConfig(opt.get("--run", args.data + "/runs/paper_ur10_j5_rt.yaml"));
-  args.rt_cycles = static_cast<std::uint64_t>(opt.getDouble("--rt-cycles", 1e6, 1000, 1e8));
-  args.telemetry_seconds = opt.getDouble("--telemetry-seconds", 60.0, 0.0, 3600);
-  args.run_cyclictest = !opt.has("--no-cyclictest");
-  args.keep_telemetry_dir = opt.has("--telemetry-dir");
-  if (args.keep_telemetry_dir) args.telemetry_dir = opt.get("--telemetry-dir", "");
-  args.vcan = opt.get("--vcan", args.vcan);
-  args.vcan_run = opt.get("--vcan-run", args.data + "/runs/paper_ur10_j5_vcan.yaml");
-  args.vcan_cycles = static_cast<std::uint64_t>(opt.getDouble("--vcan-cycles", 20000, 10, 1e8));
-  args.vcan_only = opt.has("--vcan-only");
-  args.vcan_asked = args.vcan_only || opt.has("--vcan");
+  args.run_config = config::loadRunConfig(run);
+  args.rt_cycles = static_cast<std::uint64_t>(rt_cycles);
+  args.run_cyclictest = !no_cyclictest;
+  args.keep_telemetry_dir = telemetry_dir->count() > 0;
+  args.vcan_cycles = static_cast<std::uint64_t>(vcan_cycles);
+  args.vcan_asked = args.vcan_only || vcan->count() > 0;
   return args;
 }
 
@@ -962,8 +998,16 @@ int main(int argc, char** argv) {
     }
     // Asked for and not measured is a failure (the other figures are printed all the same).
     return (args.run_cyclictest && !r.wakeup.cyclictest) || (args.vcan_asked && !r.vcan.round_trip_us) ? 1 : 0;
+  } catch (const ExitNow& e) {
+    return e.code;
+  } catch (const app::UsageError& e) {
+    std::fprintf(stderr, "tdvdc-bench: %s\n", e.what());
+    return app::kExitBadInput;
+  } catch (const config::ConfigError& e) {
+    std::fprintf(stderr, "tdvdc-bench: %s\n", e.what());
+    return app::kExitBadInput;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tdvdc-bench: %s\n", e.what());
-    return 1;
+    return app::kExitFailed;
   }
 }

@@ -98,7 +98,7 @@ int reportParseError(const CLI::App& top, const CLI::ParseError& e) {
     std::string given;
     for (const std::string& r : top.remaining(true)) given.append(given.empty() ? "'" : " '").append(r).append("'");
     std::string allowed;
-    if (cmd == &top) {
+    if (cmd == &top && !top.get_subcommands({}).empty()) {
       for (const CLI::App* sub : top.get_subcommands({})) allowed.append(allowed.empty() ? "" : ", ").append(sub->get_name());
       message = "unknown command or argument " + given + "; commands: " + allowed;
     } else {
