@@ -35,14 +35,14 @@ add_test(NAME tdvdc_rejects_bad_fault_joint COMMAND tdvdc demo --fault-joint 7)
 set_tests_properties(tdvdc_rejects_bad_fault_joint PROPERTIES WILL_FAIL TRUE)
 # tdvdc budget: exit 0 feasible (the vcan run file: n/a), 1 over 100 % (six drives on one classic
 # 1 Mbit/s interface at 10 kHz), 2 bad input (a bit rate no controller has); tdvdc drives refuses a
-# run file whose backend is sim (exit 1) (docs/run_format.md, "The bus section").
+# run file whose backend is sim (exit 2: a refused configuration, docs/cli.md) (docs/run_format.md, "The bus section").
 add_test(NAME tdvdc_budget_exit_codes
          COMMAND sh -c "set -u; t=$0; docs=$1; f=\"$PWD/budget_over.yaml\"
   printf 'scenario: %s/scenarios/paper_ur10_j5.yaml\\nduration_s: 1\\nbus:\\n  backend: socketcan\\n  interfaces: [{name: can0, bitrate: BPS}]\\n  drives: [{joint: 1, interface: can0, node_id: 1}, {joint: 2, interface: can0, node_id: 2}, {joint: 3, interface: can0, node_id: 3}, {joint: 4, interface: can0, node_id: 4}, {joint: 5, interface: can0, node_id: 5}, {joint: 6, interface: can0, node_id: 6}]\\n' \"$docs\" >\"$f.in\"
   sed s/BPS/1000000/ \"$f.in\" >\"$f\"; \"$t\" budget \"$docs/runs/paper_ur10_j5_vcan.yaml\"; a=$?; \"$t\" budget \"$f\"; b=$?
   sed s/BPS/300000/ \"$f.in\" >\"$f\"; \"$t\" budget \"$f\"; c=$?
   \"$t\" drives --config \"$docs/runs/paper_ur10_j5_rt.yaml\"; d=$?
-  echo \"exit codes: $a $b $c $d\"; [ $a -eq 0 ] && [ $b -eq 1 ] && [ $c -eq 2 ] && [ $d -eq 1 ]" $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR})
+  echo \"exit codes: $a $b $c $d\"; [ $a -eq 0 ] && [ $b -eq 1 ] && [ $c -eq 2 ] && [ $d -eq 2 ]" $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR})
 tdvdc_test(test_tdvdc test_tdvdc.cpp)
 tdvdc_test(test_no_alloc test_no_alloc.cpp)
 target_link_libraries(test_no_alloc PRIVATE tdvdc_app tdvdc_alloc_counter)
@@ -168,3 +168,10 @@ target_link_libraries(test_drive_faults PRIVATE tdvdc_app)
 # The aarch64 cross build of firmware, hal and their unit tests, run under qemu-aarch64 (label cross,
 # docs/deployment.md "Cross-compiling for aarch64").
 add_subdirectory(cross)
+
+# The exit codes of docs/cli.md (0 ok, 1 the run failed, 2 bad input), each from a real case, and
+# the command line's help, --version and strict options (tests/check_cli_exit_codes.sh).
+add_test(NAME tdvdc_cli_exit_codes
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_cli_exit_codes.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
+                 ${CMAKE_BINARY_DIR}/test-out/cli_exit_codes)
+set_tests_properties(tdvdc_cli_exit_codes PROPERTIES TIMEOUT 120)

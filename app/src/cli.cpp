@@ -105,7 +105,7 @@ int reportParseError(const CLI::App& top, const CLI::ParseError& e) {
       for (const CLI::Option* o : cmd->get_options()) {
         if (o->get_name() == "--help") continue;
         allowed.append(allowed.empty() ? "" : ", ").append(o->get_positional() ? o->get_name(true) : o->get_name());
-        if (!o->get_positional() && o->get_type_size() != 0) allowed.append(" ").append(o->get_type_name());
+        if (!o->get_positional() && !o->get_type_name().empty()) allowed.append(" ").append(o->get_type_name());
       }
       message = "unknown argument " + given + "; allowed: " + (allowed.empty() ? std::string("none") : allowed);
     }

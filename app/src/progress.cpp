@@ -52,9 +52,13 @@ std::string Progress::formatElapsed(double seconds) {
 }
 
 void Progress::print(bool final) {
+  char line[256];
+  std::snprintf(line, sizeof line, "%s: %zu/%zu %s, %s", label_.c_str(), done(), total_, unit_.c_str(),
+                formatElapsed(nowSeconds() - start_s_).c_str());
+  if (!final && last_ == line) return;
+  last_ = line;
   // \r and "erase to end of line" (ESC [ K): the line is rewritten in place.
-  std::fprintf(stderr, "\r%s: %zu/%zu %s, %s\x1b[K%s", label_.c_str(), done(), total_, unit_.c_str(),
-               formatElapsed(nowSeconds() - start_s_).c_str(), final ? "\n" : "");
+  std::fprintf(stderr, "\r%s\x1b[K%s", line, final ? "\n" : "");
   std::fflush(stderr);
 }
 

@@ -41,6 +41,7 @@ class Progress {
   std::mutex m_;  // for the printer's wake-up only; workers never take it
   std::condition_variable cv_;
   bool stop_ = false;
+  std::string last_;  // the line last printed (the printer thread's; rewritten only when it changes)
   std::thread printer_;
 };
 
