@@ -170,8 +170,9 @@ target_link_libraries(test_drive_faults PRIVATE tdvdc_app)
 add_subdirectory(cross)
 
 # The exit codes of docs/cli.md (0 ok, 1 the run failed, 2 bad input), each from a real case, and
-# the command line's help, --version and strict options (tests/check_cli_exit_codes.sh).
+# the command line's help, --version, strict options, --json and the progress line on a terminal
+# (script(1)) and not when piped (tests/check_cli_exit_codes.sh).
 add_test(NAME tdvdc_cli_exit_codes
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_cli_exit_codes.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
                  ${CMAKE_BINARY_DIR}/test-out/cli_exit_codes)
-set_tests_properties(tdvdc_cli_exit_codes PROPERTIES TIMEOUT 120)
+set_tests_properties(tdvdc_cli_exit_codes PROPERTIES TIMEOUT 300)

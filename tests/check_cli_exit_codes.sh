@@ -59,5 +59,28 @@ expect 2 'error: .*missing_scenario.yaml' "$tdvdc" fault-matrix --scenario "$wor
 expect 2 'error: .*missing_model.yaml' "$tdvdc" mjcf --model "$work/missing_model.yaml"
 expect 2 "'nope' is not listed" "$tdvdc" scenario "$docs/scenarios/paper_ur10_j5.yaml" --out "$work/s" --controllers nope
 
+# --json: stdout is results.json's document and nothing else; the notes go to stderr. Piped, no
+# progress line; on a terminal (script(1) gives one), a progress line on stderr, and none with --quiet.
+scen=$docs/scenarios/paper_ur10_j5.yaml
+"$tdvdc" scenario "$scen" --out "$work/sj" --controllers pd_g --no-plots --json >"$work/sj.out" 2>"$work/sj.err"
+rc=$?
+if [ $rc -ne 0 ] || [ "$(head -c 1 "$work/sj.out")" != "{" ] || [ "$(tail -n 1 "$work/sj.out")" != "}" ] ||
+   ! grep -q '"pd_g"' "$work/sj.out" || ! cmp -s "$work/sj.out" "$work/sj/results.json" || grep -q 'scenario .*controllers,' "$work/sj.err"; then
+  echo "$me: FAILED: scenario --json (exit $rc): stdout is not results.json alone, or a progress line when piped"; fails=$((fails + 1))
+else
+  echo "ok: scenario --json prints results.json on stdout, no progress line when piped"
+fi
+if command -v script >/dev/null 2>&1; then
+  script -qec "\"$tdvdc\" scenario \"$scen\" --out \"$work/st\" --controllers pd_g --no-plots >/dev/null" "$work/tty.txt" >/dev/null 2>&1
+  script -qec "\"$tdvdc\" scenario \"$scen\" --out \"$work/sq\" --controllers pd_g --no-plots --quiet >/dev/null" "$work/tty_quiet.txt" >/dev/null 2>&1
+  if ! grep -q 'scenario paper_ur10_j5: 1/1 controllers, [0-9]' "$work/tty.txt" || grep -q 'controllers, [0-9]' "$work/tty_quiet.txt"; then
+    echo "$me: FAILED: progress line on a terminal (or not suppressed by --quiet)"; fails=$((fails + 1))
+  else
+    echo "ok: progress line on a terminal, none with --quiet"
+  fi
+else
+  echo "$me: FAILED: script(1) (bsdutils) is missing: cannot check the progress line on a terminal"; fails=$((fails + 1))
+fi
+
 [ "$fails" -eq 0 ] || { echo "$me: $fails check(s) FAILED"; exit 1; }
 echo "$me: every exit code as documented"

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <system_error>
 
 namespace tdvdc::app {
 
@@ -18,11 +19,15 @@ double nowSeconds() {
 Progress::Progress(std::string label, std::size_t total, std::string unit, bool enabled)
     : label_(std::move(label)), unit_(std::move(unit)), total_(total), start_s_(nowSeconds()), enabled_(enabled) {
   if (!enabled_) return;
-  printer_ = std::thread([this] {
-    std::unique_lock<std::mutex> lock(m_);
-    // Four updates a second: smooth enough, and a negligible cost beside the runs themselves.
-    while (!cv_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stop_; })) print(false);
-  });
+  try {
+    printer_ = std::thread([this] {
+      std::unique_lock<std::mutex> lock(m_);
+      // Four updates a second: smooth enough, and a negligible cost beside the runs themselves.
+      while (!cv_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stop_; })) print(false);
+    });
+  } catch (const std::system_error&) {
+    enabled_ = false;  // no thread to spare (resource limits): no progress line, the run goes on
+  }
 }
 
 Progress::~Progress() {
