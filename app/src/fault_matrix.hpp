@@ -15,6 +15,8 @@ struct FaultMatrixOptions {
   std::string out_dir;
   std::vector<double> fault_times_s = {2.0, 3.5, 5.0};
   double envelope_m = 0.005;  // "tracking": post-fault max Cartesian error within this
+  bool progress = false;      // a progress line on stderr while the cases run (progress.hpp)
+  bool json = false;          // runFaultMatrix: fault_matrix.json's document on stdout instead of the table
 };
 
 // One case of the matrix, judged.
@@ -91,8 +93,9 @@ FaultMatrixSummary summarize(const std::vector<FaultCase>& cases);
 // isolations circled. Returns false with a message on stderr if gnuplot fails (as writePlots).
 bool writeFaultMatrixPlot(const std::string& scenario_name, const std::vector<FaultCase>& cases, const std::string& out_dir);
 
-// `tdvdc fault-matrix`: computeFaultMatrix, the table on stdout, <out_dir>/fault_matrix.json and
-// the plot; exit status 1 if the plot could not be made (the JSON is written first).
+// `tdvdc fault-matrix`: computeFaultMatrix, the table (or with json the JSON document) on stdout,
+// <out_dir>/fault_matrix.json and the plot; exit status 1 if the plot could not be made (the JSON
+// is written first).
 int runFaultMatrix(const config::Scenario& scenario, const FaultMatrixOptions& options);
 
 }  // namespace tdvdc::app
