@@ -56,3 +56,6 @@ target_sources(tdvdc_app PRIVATE src/rt_cycle.cpp src/rt_run.cpp src/csv_diff.cp
 
 # `tdvdc decode`: candump logs decoded per docs/protocol.md (in the library: tests use it too).
 target_sources(tdvdc_app PRIVATE src/decode_cmd.cpp)
+
+# `tdvdc check-config`: a run file or scenario validated and printed resolved (docs/check_config.md).
+target_sources(tdvdc_app PRIVATE src/check_config.cpp)

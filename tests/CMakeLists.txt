@@ -168,3 +168,15 @@ target_link_libraries(test_drive_faults PRIVATE tdvdc_app)
 # The aarch64 cross build of firmware, hal and their unit tests, run under qemu-aarch64 (label cross,
 # docs/deployment.md "Cross-compiling for aarch64").
 add_subdirectory(cross)
+
+# `tdvdc check-config` (docs/check_config.md): every shipped run file and scenario passes and its
+# printed resolution loads again to the same text (globbed when the test runs: a new file is
+# covered); bad variants of them, bad tdlogs for log2csv and `scenario --controllers nosuch` are
+# refused with exit 2, the key on stderr and nothing written.
+add_test(NAME check_config_shipped
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_shipped.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
+                 ${CMAKE_BINARY_DIR}/test-out/check_config_shipped)
+add_test(NAME check_config_bad_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_bad_inputs.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
+                 ${CMAKE_BINARY_DIR}/test-out/check_config_bad_inputs)
+set_tests_properties(check_config_shipped check_config_bad_inputs PROPERTIES LABELS config TIMEOUT 300)

@@ -283,11 +283,11 @@ TEST_F(DamagedTdlog, ConversionRefusesAndLeavesNoOutput) {
   ::testing::internal::CaptureStderr();
   const int rc = app::convertTdlogToCsv(bad_, out);
   const std::string err = ::testing::internal::GetCapturedStderr();
-  EXPECT_EQ(rc, 1);
+  EXPECT_EQ(rc, 2);  // bad input
   EXPECT_THAT(err, HasSubstr(bad_ + ": not a tdlog file: bad magic"));
   EXPECT_FALSE(std::filesystem::exists(out));
   ::testing::internal::CaptureStderr();
-  EXPECT_EQ(app::convertTdlogToCsv(tmp_.file("missing.tdlog"), out), 1);
+  EXPECT_EQ(app::convertTdlogToCsv(tmp_.file("missing.tdlog"), out), 2);
   EXPECT_THAT(::testing::internal::GetCapturedStderr(), HasSubstr("missing.tdlog: cannot read"));
 }
 

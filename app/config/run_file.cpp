@@ -140,6 +140,7 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
 
   c4::DriveScaling shared{};
   if (auto f = optionalKey(b, "scaling")) shared = readScaling(*f, shared);
+  bus.scaling = shared;
 
   // Drives: every joint exactly once.
   std::optional<YamlField> drives_f = optionalKey(b, "drives");

@@ -63,6 +63,9 @@ struct BusConfig {
   std::vector<BusInterfaceConfig> interfaces;
   std::array<BusDriveConfig, 6> drives{};
   bool has_drives = false;
+  // The section's own scaling (bus.scaling), which each drive's keys override (tdvdc check-config
+  // prints it).
+  hal::cia402::DriveScaling scaling{};
   // Budget warnings (load above warn_load), one line each; the programs print them at load.
   std::vector<std::string> warnings;
 };

@@ -11,12 +11,13 @@ namespace tdvdc::config {
 
 namespace {
 
-void readPlant(const YamlField& plant, sim::SimOptions& o) {
+void readPlant(const YamlField& plant, sim::SimOptions& o, std::string& preset_out) {
   requireKeys(plant, {"preset", "integrator", "substeps", "encoder_counts_per_rev", "encoder_noise_counts",
                       "velocity_from_encoder", "torque_feedback", "noise_seed", "torque_quantum_Nm",
                       "transport_delay_cycles", "joint_friction", "friction_smoothing_rad_s",
                       "drive_silent_timeout_cycles", "brake_engage_delay_s", "brake_torque_fraction", "payload"});
   const std::string preset = readChoice(requireKey(plant, "preset"), {"ideal", "realistic"});
+  preset_out = preset;
   const double period = o.period_s;
   o = preset == "ideal" ? sim::SimOptions::ideal() : sim::SimOptions::realistic();
   o.period_s = period;
@@ -135,7 +136,7 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   sim::SimOptions& o = s.plant.sim;
   o.period_s = T;
   const YamlField plant = requireKey(root, "plant");
-  readPlant(plant, o);
+  readPlant(plant, o, s.plant.preset);
   o.period_s = T;
   const std::string dist = readChoice(requireKey(root, "disturbance"), {"none", "paper_eq33"});
   o.disturbance = dist == "none" ? sim::Disturbance::kNone : sim::Disturbance::kPaperEq33;

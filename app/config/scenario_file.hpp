@@ -21,6 +21,7 @@ namespace tdvdc::config {
 inline const std::vector<std::string> kControllerNames = {"td_vdc", "smc_pflc", "ctc", "pd_g"};
 
 struct PlantConfig {
+  std::string preset;  // plant.preset as written: ideal or realistic (the other keys override it)
   std::string model_path;
   fw::RobotModel model;
   sim::SimOptions sim;  // realism, payload, disturbance; no faults (the experiment's)

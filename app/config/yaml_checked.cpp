@@ -1,5 +1,6 @@
 #include "config/yaml_checked.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -83,6 +84,38 @@ std::string keyText(const YamlField& map, const YAML::Node& key) {
   return key.Scalar();
 }
 
+// Edit distance (insertions, deletions, substitutions, and swaps of two neighbours) between two
+// short keys, for the "did you mean" of an unknown key.
+std::size_t editDistance(std::string_view a, std::string_view b) {
+  std::vector<std::vector<std::size_t>> d(a.size() + 1, std::vector<std::size_t>(b.size() + 1, 0));
+  for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t sub = d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, sub});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+// " (did you mean 'period_s'?)" when one allowed key is close to `key` (a typo: at most a third of
+// its letters, at least one, differ), else empty.
+std::string suggestion(std::string_view key, const std::vector<std::string>& allowed) {
+  const std::size_t limit = std::max<std::size_t>(1, key.size() / 3);
+  std::string best;
+  std::size_t best_d = limit + 1;
+  for (const std::string& a : allowed) {
+    const std::size_t dist = editDistance(key, a);
+    if (dist < best_d) {
+      best_d = dist;
+      best = a;
+    }
+  }
+  return best.empty() ? std::string{} : " (did you mean " + quoted(best) + "?)";
+}
+
 void requireKeysImpl(const YamlField& map, const std::vector<std::string>& allowed) {
   requireMap(map);
   std::vector<std::pair<std::string, YAML::Mark>> seen;
@@ -92,7 +125,7 @@ void requireKeysImpl(const YamlField& map, const std::vector<std::string>& allow
     bool known = false;
     for (const std::string& a : allowed) known = known || (a == k);
     if (!known) {
-      fail(key_field, "unknown key " + quoted(k), "the keys " + joinNames(allowed));
+      fail(key_field, "unknown key " + quoted(k) + suggestion(k, allowed), "the keys " + joinNames(allowed));
     }
     for (const auto& [name, mark] : seen) {
       if (name == k) {

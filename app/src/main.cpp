@@ -10,6 +10,7 @@
 //   log2csv       convert a binary telemetry log (tdlog) to CSV
 //   run           the controller at wall-clock rate through the executive (or in simulated time)
 //   drives        serve a run file's simulated drives as CiA 402 nodes on its CAN interface
+//   check-config  validate a run file or scenario completely without running it
 //   budget        the CAN bus budget of a run file's interfaces
 //   decode        a candump log decoded per docs/protocol.md
 //   csvdiff       compare two telemetry CSVs (release vs debug build)
@@ -23,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "check_config.hpp"
 #include "cli.hpp"
 #include "config/config_error.hpp"
 #include "config/model_file.hpp"
@@ -71,6 +73,7 @@ constexpr const char* kUsage =
     "  drives --config FILE [--cycles N]\n"
     "       serve the run file's six simulated drives as CiA 402 nodes on its CAN interface\n"
     "       (lockstep) until SIGINT / SIGTERM, the master's NMT stop or N SYNCs (docs/socketcan.md)\n"
+    "  check-config FILE  validate a run file or scenario (models, bus, budget) without running; print it resolved\n"
     "  budget FILE        the CAN bus budget of the run file's interfaces; exit 1 when over 100 %\n"
     "  decode LOG [--config FILE] [--csv | --json]\n"
     "       a candump -l / -L log ('-': stdin), each frame decoded per docs/protocol.md in engineering\n"
@@ -252,6 +255,10 @@ int run(const std::vector<std::string>& args) {
     const tdvdc::config::RunConfig config = tdvdc::config::loadRunConfig(opt.get("--config", ""));
     for (const std::string& w : config.bus.warnings) std::fprintf(stderr, "%s\n", w.c_str());
     return tdvdc::app::serveDrives(config, static_cast<std::uint64_t>(n));
+  }
+  if (command == "check-config") {
+    if (rest.size() != 1 || rest[0].rfind("--", 0) == 0) throw tdvdc::app::UsageError("check-config needs a run file or a scenario (and nothing else)");
+    return tdvdc::app::runCheckConfig(rest[0], stdout, stderr);
   }
   if (command == "budget") {
     if (rest.size() != 1 || rest[0].rfind("--", 0) == 0) throw tdvdc::app::UsageError("budget needs a run file (and nothing else)");

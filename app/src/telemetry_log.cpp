@@ -406,7 +406,9 @@ int convertTdlogToCsv(const std::string& in, const std::string& out) {
       std::filesystem::remove(out, ec);
     }
     std::fprintf(stderr, "tdvdc log2csv: error: %s\n", e.what());
-    return 1;
+    // A bad input file is the caller's mistake (exit 2, as bad options and configuration are);
+    // a failure to write the CSV is the run's (1).
+    return dynamic_cast<const TdlogError*>(&e) != nullptr ? 2 : 1;
   }
 }
 

@@ -122,7 +122,8 @@ class TdlogReader {
 };
 
 // `tdvdc log2csv`: writes `out` (the logger's CSV for the same records). Returns 0, or prints
-// the error to stderr, removes a partial `out` and returns 1.
+// the error to stderr, removes a partial `out` and returns 2 when `in` is missing or not a whole
+// tdlog (TdlogError), 1 when `out` cannot be written.
 int convertTdlogToCsv(const std::string& in, const std::string& out);
 
 // ---- the logger ------------------------------------------------------------------------------

@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Every shipped run file and scenario passes `tdvdc check-config` (exit 0, nothing on stderr but
+# bus-budget warnings, nothing written), found by glob when the test runs so that a new file in
+# docs/runs/ or docs/scenarios/ is covered without editing anything. And the printed resolution is
+# complete and uses the loaders' key names: its first document, written back to a file and checked
+# again, loads (the loaders refuse unknown keys) and resolves to the same text.
+#   usage: check_config_shipped.sh TDVDC DOCS_DIR WORK_DIR
+set -u
+tdvdc=$1
+docs=$(cd "$2" && pwd)
+work=$3
+rm -rf "$work"
+mkdir -p "$work/cwd"
+cd "$work/cwd" || exit 1
+
+failures=0
+fail() {
+  echo "FAIL: $*"
+  failures=$((failures + 1))
+}
+
+files=("$docs"/runs/*.yaml "$docs"/scenarios/*.yaml)
+[ "${#files[@]}" -ge 2 ] && [ -e "${files[0]}" ] || { echo "FAIL: no files under $docs/runs, $docs/scenarios"; exit 1; }
+checked=0
+for f in "${files[@]}"; do
+  name=$(basename "$f" .yaml)
+  out="$work/$name.out"
+  err="$work/$name.err"
+  "$tdvdc" check-config "$f" >"$out" 2>"$err"
+  rc=$?
+  if [ "$rc" -ne 0 ]; then
+    fail "$f: exit $rc (want 0): $(cat "$err")"
+    continue
+  fi
+  if grep -v ': warning: bus interface ' "$err" | grep -q .; then fail "$f: unexpected stderr: $(cat "$err")"; fi
+  head -1 "$out" | grep -q "^# tdvdc check-config: $f: a valid" || fail "$f: first line: $(head -1 "$out")"
+  # every section, defaults included, even where the file leaves them out
+  for key in '^period_s: ' '^fault_monitor:$' '^  probe_max_boost: ' '^reactions:$' '^feasibility:$' '^plant:$' \
+             '^  brake_torque_fraction: ' '^  payload:$' '^  - name: ' '^gravity_m_s2: '; do
+    grep -q -- "$key" "$out" || fail "$f: no line matching '$key' in the output"
+  done
+  case "$f" in
+    */runs/*)
+      for key in '^bus:$' '^  node_conflict_window_syncs: ' '^executive:$' '^rt:$' '^telemetry:$' '^#* *flight_recorder_dir: '; do
+        grep -q -- "$key" "$out" || fail "$f: no line matching '$key' in the output"
+      done ;;
+  esac
+  # Round trip: the first document (this file's own keys, paths absolute) checked again.
+  sed -n '2,/^---/p' "$out" | sed '$d' >"$work/$name.again.yaml"
+  "$tdvdc" check-config "$work/$name.again.yaml" >"$work/$name.again.out" 2>"$work/$name.again.err"
+  rc=$?
+  if [ "$rc" -ne 0 ]; then
+    fail "$f: its resolution does not load again (exit $rc): $(cat "$work/$name.again.err")"
+  elif ! diff <(tail -n +2 "$out") <(tail -n +2 "$work/$name.again.out") >"$work/$name.diff"; then
+    fail "$f: its resolution resolves differently: $(head -20 "$work/$name.diff")"
+  fi
+  checked=$((checked + 1))
+done
+
+# check-config writes nothing: the working directory is still empty.
+if [ -n "$(ls -A "$work/cwd")" ]; then fail "check-config wrote into its working directory: $(ls -A "$work/cwd")"; fi
+echo "checked $checked files, $failures failures"
+[ "$failures" -eq 0 ]
