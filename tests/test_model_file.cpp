@@ -24,6 +24,7 @@ namespace {
 
 using testing::ContainsRegex;
 using testing::HasSubstr;
+using testing::Not;
 using tdvdc::config::ConfigError;
 using tdvdc::config::loadRobotModel;
 using tdvdc::config::parseRobotModel;
@@ -244,7 +245,15 @@ TEST_F(ModelFileTest, MissingKeyIsNamed) {
 TEST_F(ModelFileTest, UnknownKeyIsNamedWithTheAllowedKeys) {
   const std::string text = replaceOnce(valid_, "mass_kg: 12.7", "mass_kgs: 12.7");
   expectError(text, lineOf(text, "mass_kgs: 12.7"), "joints[1].link.mass_kgs",
-              {"unknown key 'mass_kgs'", "mass_kg, com_m, inertia_kgm2"});
+              {"unknown key 'mass_kgs' (did you mean 'mass_kg'?)", "mass_kg, com_m, inertia_kgm2"});
+}
+
+TEST_F(ModelFileTest, UnknownKeySuggestsOnlyACloseOne) {
+  // A swap of two letters is one edit; a key with nothing close gets no suggestion.
+  EXPECT_THAT(errorOf(replaceOnce(valid_, "mass_kg: 12.7", "mass_gk: 12.7")), HasSubstr("(did you mean 'mass_kg'?)"));
+  const std::string far = errorOf(replaceOnce(valid_, "mass_kg: 12.7", "weight: 12.7"));
+  EXPECT_THAT(far, HasSubstr("unknown key 'weight'; allowed:"));
+  EXPECT_THAT(far, Not(HasSubstr("did you mean")));
 }
 
 TEST_F(ModelFileTest, UnknownTopLevelKeyIsRefused) {
