@@ -57,6 +57,19 @@ for f in "${files[@]}"; do
   checked=$((checked + 1))
 done
 
+# Nothing started: no socket, no thread or process, no file opened for writing (strace -f over
+# the check of each shipped run file, the ones with a bus section included).
+command -v strace >/dev/null 2>&1 || fail "strace not found (Debian package strace, toolchain/bootstrap.sh installs it)"
+if command -v strace >/dev/null 2>&1; then
+  for f in "$docs"/runs/*.yaml; do
+    name=$(basename "$f" .yaml)
+    strace -f -qq -e signal=none -o "$work/$name.strace" -e trace=socket,clone,clone3,fork,vfork,execve,openat,open,creat \
+      "$tdvdc" check-config "$f" >/dev/null 2>&1 || fail "$f: exit $? under strace"
+    calls=$(grep -E 'socket\(|clone3?\(|fork\(|execve\(|creat\(|O_WRONLY|O_RDWR|O_CREAT' "$work/$name.strace" | grep -v "execve(\"$tdvdc\"")
+    [ -z "$calls" ] || fail "$f: check-config made calls it must not: $calls"
+  done
+fi
+
 # check-config writes nothing: the working directory is still empty.
 if [ -n "$(ls -A "$work/cwd")" ]; then fail "check-config wrote into its working directory: $(ls -A "$work/cwd")"; fi
 echo "checked $checked files, $failures failures"
