@@ -85,3 +85,6 @@ target_sources(tdvdc_app PRIVATE src/decode_cmd.cpp)
 
 # `tdvdc soak`: fault-free segments in simulated time, false detections per hour (docs/fault_monitor.md).
 target_sources(tdvdc_app PRIVATE src/soak.cpp)
+
+# `tdvdc check-config`: a run file or scenario validated and printed resolved (docs/cli.md "check-config").
+target_sources(tdvdc_app PRIVATE src/check_config.cpp)

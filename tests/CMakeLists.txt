@@ -183,3 +183,15 @@ add_test(NAME tdvdc_cli_exit_codes
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_cli_exit_codes.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
                  ${CMAKE_BINARY_DIR}/test-out/cli_exit_codes)
 set_tests_properties(tdvdc_cli_exit_codes PROPERTIES TIMEOUT 300)
+
+# `tdvdc check-config` (docs/cli.md "check-config"): every shipped run file and scenario passes and its
+# printed resolution loads again to the same text (globbed when the test runs: a new file is
+# covered); bad variants of them, bad tdlogs for log2csv and `scenario --controllers nosuch` are
+# refused with exit 2, the key on stderr and nothing written.
+add_test(NAME check_config_shipped
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_shipped.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
+                 ${CMAKE_BINARY_DIR}/test-out/check_config_shipped)
+add_test(NAME check_config_bad_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_bad_inputs.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
+                 ${CMAKE_BINARY_DIR}/test-out/check_config_bad_inputs)
+set_tests_properties(check_config_shipped check_config_bad_inputs PROPERTIES LABELS config TIMEOUT 300)

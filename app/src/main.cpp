@@ -46,6 +46,7 @@
 #include "progress.hpp"
 #include "report.hpp"
 #include "rt_run.hpp"
+#include "check_config.hpp"
 #include "runner.hpp"
 #include "soak.hpp"
 #include "telemetry_log.hpp"
@@ -275,6 +276,16 @@ Command addSoak(CLI::App& top) {
   return {c, [o, file] { return app::runSoakCommand(config::loadScenario(*file), *o); }};
 }
 
+Command addCheckConfig(CLI::App& top) {
+  auto file = std::make_shared<std::string>();
+  CLI::App* c = top.add_subcommand("check-config", "validate a run file or scenario completely without running it");
+  c->footer("Loads FILE as `run` or `scenario` would (every model it names, the bus section and its budget),\n"
+            "starts nothing, prints the resolved configuration with the defaults filled in; exit 0, or 2 with\n"
+            "the refusal (file, line, key, value, what is allowed) on stderr (docs/cli.md \"check-config\").");
+  c->add_option("FILE", *file, "a run file (docs/run_format.md) or a scenario (docs/scenario_format.md)")->type_name("")->required();
+  return {c, [file] { return app::runCheckConfig(*file, stdout, stderr); }};
+}
+
 // ---- mjcf, faults, log2csv -------------------------------------------------------------------------
 
 Command addMjcf(CLI::App& top) {
@@ -446,7 +457,7 @@ int run(int argc, char** argv) {
   top.require_subcommand(0, 1);
   // Each command is one add*() here; a new one (check-config, soak) is one more line.
   std::vector<Command> commands = {
-      addDemo(top),   addScenario(top), addFaultMatrix(top), addSoak(top), addTune(top),   addMjcf(top),   addFaults(top),
+      addDemo(top),   addScenario(top), addFaultMatrix(top), addSoak(top), addTune(top), addCheckConfig(top),   addMjcf(top),   addFaults(top),
       addLog2csv(top), addRun(top),     addDrives(top),      addBudget(top), addDecode(top), addCsvdiff(top),
   };
   std::string topic;
