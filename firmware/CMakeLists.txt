@@ -17,6 +17,7 @@ add_library(firmware
   src/assembly.cpp
   src/param_check.cpp
   src/executive.cpp
+  src/tde_margin.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)

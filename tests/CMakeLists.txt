@@ -168,3 +168,7 @@ target_link_libraries(test_drive_faults PRIVATE tdvdc_app)
 # The aarch64 cross build of firmware, hal and their unit tests, run under qemu-aarch64 (label cross,
 # docs/deployment.md "Cross-compiling for aarch64").
 add_subdirectory(cross)
+
+# The TDE stability margin (docs/controller.md "Stability margin").
+tdvdc_test(test_tde_margin test_tde_margin.cpp)
+target_link_libraries(test_tde_margin PRIVATE tdvdc_app)
