@@ -15,7 +15,7 @@ add_library(tdvdc_sim_config config/scenario_file.cpp config/run_file.cpp)
 target_link_libraries(tdvdc_sim_config PUBLIC tdvdc_config sim_hal PRIVATE tdvdc_warnings)
 
 # The simulated-time runs behind `tdvdc scenario` and `tdvdc tune` (tests use them too).
-add_library(tdvdc_app src/firmware_loop.cpp src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/monitor_bench.cpp src/telemetry_log.cpp src/tde_margin_check.cpp)
+add_library(tdvdc_app src/firmware_loop.cpp src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/monitor_bench.cpp src/telemetry_log.cpp src/tde_margin_check.cpp src/robustness.cpp)
 target_include_directories(tdvdc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tdvdc_app PUBLIC tdvdc_sim_config tdvdc_config sim_hal hal firmware Threads::Threads PRIVATE nlohmann_json::nlohmann_json tdvdc_warnings)
 

@@ -172,3 +172,7 @@ add_subdirectory(cross)
 # The TDE stability margin (docs/controller.md "Stability margin").
 tdvdc_test(test_tde_margin test_tde_margin.cpp)
 target_link_libraries(test_tde_margin PRIVATE tdvdc_app)
+
+# The robustness family's loader and draw (docs/scenario_format.md "Robustness family").
+tdvdc_test(test_robustness test_robustness.cpp)
+target_link_libraries(test_robustness PRIVATE tdvdc_app)

@@ -36,6 +36,7 @@
 #include "faults_doc.hpp"
 #include "parallel_for.hpp"
 #include "report.hpp"
+#include "robustness.hpp"
 #include "rt_run.hpp"
 #include "runner.hpp"
 #include "telemetry_log.hpp"
@@ -57,6 +58,9 @@ constexpr const char* kUsage =
     "       every joint x fault kind x 3 fault times, with and without torque feedback, plus fault-free\n"
     "       runs, detected by the fault monitor and handled by the mode machine; print the table and write\n"
     "       DIR/fault_matrix.json (docs/fault_monitor.md, docs/modes.md)\n"
+    "  robustness --family FILE --out DIR [--quiet]\n"
+    "       every controller on every member of a robustness family (docs/scenarios/robustness_family.yaml)\n"
+    "       across cores; print the table and write DIR/robustness.json\n"
     "  tune --scenario FILE --controller NAME --out DIR\n"
     "       the gain sweep behind the scenario gains (docs/tuning.md)\n"
     "  mjcf [--model F]   print the MuJoCo model generated from a model file\n"
@@ -178,6 +182,16 @@ int run(const std::vector<std::string>& args) {
     tdvdc::app::FaultMatrixOptions fm;
     fm.out_dir = opt.get("--out", "");
     return tdvdc::app::runFaultMatrix(tdvdc::config::loadScenario(opt.get("--scenario", "")), fm);
+  }
+  if (command == "robustness") {
+    const tdvdc::app::Options opt(rest, {"--family", "--out"}, {"--quiet"});
+    for (const char* k : {"--family", "--out"}) {
+      if (!opt.has(k)) throw tdvdc::app::UsageError(std::string("robustness needs ") + k);
+    }
+    tdvdc::app::RobustnessOptions ro;
+    ro.out_dir = opt.get("--out", "");
+    ro.progress = !opt.has("--quiet");
+    return tdvdc::app::runRobustness(tdvdc::app::loadFamily(opt.get("--family", "")), ro);
   }
   if (command == "tune") {
     const tdvdc::app::Options opt(rest, {"--scenario", "--controller", "--out"}, {});

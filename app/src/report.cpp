@@ -83,31 +83,34 @@ void printTable(const config::Scenario& s, const std::vector<RunResult>& results
   }
 }
 
+Json metricsJson(const RunMetrics& m) {
+  return {
+      {"rmse_m", jsonNumbers(m.rmse_m)},
+      {"t_c_s", jsonNumber(m.t_c_s)},
+      {"converged", m.converged},
+      {"max_active_err_after_tc_rad", jsonNumber(m.max_active_err_after_tc_rad)},
+      {"max_active_err_after_fault_rad", m.fault_time_s < 0.0 ? Json(nullptr) : jsonNumber(m.max_active_err_after_fault_rad)},
+      {"max_passive_excursion_rad", jsonNumber(m.max_passive_excursion_rad)},
+      {"peak_torque_Nm", jsonNumbers(m.peak_torque_Nm)},
+      {"post_fault_cart_rmse_m", jsonNumber(m.post_fault_cart_rmse_m)},
+      {"post_fault_cart_max_m", jsonNumber(m.post_fault_cart_max_m)},
+      {"max_passive_required_torque_Nm", jsonNumber(m.max_passive_required_torque_Nm)},
+      {"finite", m.finite},
+      {"diverged_at_s", m.finite ? Json(nullptr) : jsonNumber(m.diverged_at_s)},
+      {"within_torque_limits", m.within_torque_limits},
+      {"fault_time_s", m.fault_time_s < 0.0 ? Json(nullptr) : jsonNumber(m.fault_time_s)},
+      {"detected_at_s", m.detected_at_s < 0.0 ? Json(nullptr) : jsonNumber(m.detected_at_s)},
+      {"detected_code", m.detected_code},
+      {"detected_joint", m.detected_joint},
+      {"final_mode", m.final_mode},
+      {"wall_s", jsonNumber(m.wall_s)},
+  };
+}
+
 void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& path) {
   Json controllers = Json::object();
   for (const RunResult& r : results) {
-    const RunMetrics& m = r.metrics;
-    controllers[r.controller] = {
-        {"rmse_m", jsonNumbers(m.rmse_m)},
-        {"t_c_s", jsonNumber(m.t_c_s)},
-        {"converged", m.converged},
-        {"max_active_err_after_tc_rad", jsonNumber(m.max_active_err_after_tc_rad)},
-        {"max_active_err_after_fault_rad", m.fault_time_s < 0.0 ? Json(nullptr) : jsonNumber(m.max_active_err_after_fault_rad)},
-        {"max_passive_excursion_rad", jsonNumber(m.max_passive_excursion_rad)},
-        {"peak_torque_Nm", jsonNumbers(m.peak_torque_Nm)},
-        {"post_fault_cart_rmse_m", jsonNumber(m.post_fault_cart_rmse_m)},
-        {"post_fault_cart_max_m", jsonNumber(m.post_fault_cart_max_m)},
-        {"max_passive_required_torque_Nm", jsonNumber(m.max_passive_required_torque_Nm)},
-        {"finite", m.finite},
-        {"diverged_at_s", m.finite ? Json(nullptr) : jsonNumber(m.diverged_at_s)},
-        {"within_torque_limits", m.within_torque_limits},
-        {"fault_time_s", m.fault_time_s < 0.0 ? Json(nullptr) : jsonNumber(m.fault_time_s)},
-        {"detected_at_s", m.detected_at_s < 0.0 ? Json(nullptr) : jsonNumber(m.detected_at_s)},
-        {"detected_code", m.detected_code},
-        {"detected_joint", m.detected_joint},
-        {"final_mode", m.final_mode},
-        {"wall_s", jsonNumber(m.wall_s)},
-    };
+    controllers[r.controller] = metricsJson(r.metrics);
   }
   const Json j = {
       {"scenario", s.name},

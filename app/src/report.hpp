@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "config/scenario_file.hpp"
+#include "json_out.hpp"
 #include "runner.hpp"
 
 namespace tdvdc::app {
@@ -15,6 +16,8 @@ namespace tdvdc::app {
 std::string millimetresOrDash(double v_m, int decimals);
 
 void printTable(const config::Scenario& s, const std::vector<RunResult>& results);
+// One controller's entry of results.json (docs/results_format.md), also robustness.json's.
+Json metricsJson(const RunMetrics& m);
 // Keys documented in docs/results_format.md; written with nlohmann-json (json_out.hpp).
 void writeResultsJson(const config::Scenario& s, const std::vector<RunResult>& results, const std::string& path);
 // Columns in docs/results_format.md; numbers to 10 significant digits (csv_writer.hpp).

@@ -1,0 +1,353 @@
+#include "robustness.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <random>
+#include <stdexcept>
+
+#include "config/yaml_checked.hpp"
+#include "json_out.hpp"
+#include "parallel_for.hpp"
+#include "report.hpp"
+#include "runner.hpp"
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/control_model.hpp"
+
+namespace tdvdc::app {
+namespace {
+
+using config::YamlField;
+
+const std::vector<std::string> kPathVariants = {"paper", "further_out", "lower", "faster"};
+
+// [lo, hi] from a two-element list, lo <= hi, both in `range`.
+std::pair<double, double> readInterval(const YamlField& f, const config::NumberRange& range) {
+  const std::vector<double> v = config::readDoubleList(f, 2, range);
+  if (v[0] > v[1]) config::fail(f, "the interval [" + config::formatNumber(v[0]) + ", " + config::formatNumber(v[1]) + "] is reversed", "[low, high] with low <= high");
+  return {v[0], v[1]};
+}
+
+std::pair<int, int> readIntInterval(const YamlField& f, int lo, int hi) {
+  config::requireSequence(f, 2);
+  const int a = config::readInt(config::element(f, 0), lo, hi), b = config::readInt(config::element(f, 1), lo, hi);
+  if (a > b) config::fail(f, "the interval [" + std::to_string(a) + ", " + std::to_string(b) + "] is reversed", "[low, high] with low <= high");
+  return {a, b};
+}
+
+// splitmix64: member k's seed from the family's, so that members do not share a stream.
+std::uint64_t memberSeed(std::uint64_t seed, std::uint64_t k) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (k + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// The path variants (docs/scenario_format.md "Robustness family"): further_out scales the
+// horizontal distance from the base axis by 1.12, lower moves every waypoint 0.12 m down, faster
+// runs the waypoints in 0.75 of their time (velocities scaled to match).
+void applyPathVariant(const std::string& v, fw::TaskPath& path) {
+  for (fw::Waypoint& w : path.waypoints) {
+    if (v == "further_out") {
+      w.p_W_m.head<2>() *= 1.12;
+      w.v_W_m_s.head<2>() *= 1.12;
+    } else if (v == "lower") {
+      w.p_W_m.z() -= 0.12;
+    } else if (v == "faster") {
+      w.t_s *= 0.75;
+      w.v_W_m_s /= 0.75;
+    }
+  }
+}
+
+std::string shortNumber(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+
+}  // namespace
+
+RobustnessFamily loadFamily(const std::string& path) {
+  const YamlField root = config::loadYamlFile(path);
+  config::requireKeys(root, {"name", "description", "seed", "members", "controllers", "bases", "nominal_error", "payload_kg",
+                             "encoder_bits", "encoder_noise_counts", "torque_quantum_Nm", "transport_delay_cycles",
+                             "dead_joints", "fault_time_s", "second_fault_share", "paths"});
+  RobustnessFamily f;
+  f.source_path = path;
+  f.name = config::readString(config::requireKey(root, "name"));
+  f.description = config::readString(config::requireKey(root, "description"));
+  f.seed = static_cast<std::uint64_t>(config::readInt(config::requireKey(root, "seed"), 0, 2147483647));
+  f.members = config::readInt(config::requireKey(root, "members"), 1, 100000);
+  const YamlField ctl = config::requireKey(root, "controllers");
+  for (std::size_t i = 0, n = config::requireSequence(ctl); i < n; ++i) {
+    const YamlField e = config::element(ctl, i);
+    const std::string name = config::readString(e);
+    if (std::find(config::kControllerNames.begin(), config::kControllerNames.end(), name) == config::kControllerNames.end()) {
+      config::fail(e, "unknown controller '" + name + "'", "td_vdc, smc_pflc, ctc, pd_g");
+    }
+    if (std::find(f.controllers.begin(), f.controllers.end(), name) != f.controllers.end()) config::fail(e, "'" + name + "' is listed twice", "each controller once");
+    f.controllers.push_back(name);
+  }
+  if (f.controllers.empty()) config::fail(ctl, "no controller listed", "at least one of td_vdc, smc_pflc, ctc, pd_g");
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  const YamlField bases = config::requireKey(root, "bases");
+  for (std::size_t i = 0, n = config::requireSequence(bases); i < n; ++i) {
+    const YamlField b = config::element(bases, i);
+    config::requireKeys(b, {"period_s", "scenario"});
+    FamilyBase base;
+    base.period_s = config::readDouble(config::requireKey(b, "period_s"), config::NumberRange::closed(1e-5, 1e-2));
+    const YamlField sp = config::requireKey(b, "scenario");
+    base.scenario_path = (std::filesystem::path(dir) / config::readString(sp)).lexically_normal().string();
+    try {
+      base.scenario = config::loadScenario(base.scenario_path);
+    } catch (const config::ConfigError& e) {
+      config::fail(sp, std::string("the scenario is refused: ") + e.what(), "a valid scenario file (docs/scenario_format.md)");
+    }
+    for (const std::string& c : f.controllers) {
+      if (!base.scenario.firmware.controllers.has(*fw::controllerFromName(c))) {
+        config::fail(sp, "the scenario does not list controller " + c, "a base that lists every controller of `controllers`");
+      }
+    }
+    f.bases.push_back(std::move(base));
+  }
+  if (f.bases.empty()) config::fail(bases, "no base scenario", "at least one {period_s, scenario}");
+  const YamlField ne = config::requireKey(root, "nominal_error");
+  config::requireKeys(ne, {"link_mass_rel", "com_rel", "rotor_inertia_rel"});
+  const auto rel = config::NumberRange{0.0, 0.9, false, true};
+  f.nominal_error.link_mass_rel = config::readDouble(config::requireKey(ne, "link_mass_rel"), rel);
+  f.nominal_error.com_rel = config::readDouble(config::requireKey(ne, "com_rel"), rel);
+  f.nominal_error.rotor_inertia_rel = config::readDouble(config::requireKey(ne, "rotor_inertia_rel"), rel);
+  std::tie(f.payload_min_kg, f.payload_max_kg) = readInterval(config::requireKey(root, "payload_kg"), config::NumberRange::closed(0.0, 10.0));
+  std::tie(f.encoder_bits_min, f.encoder_bits_max) = readIntInterval(config::requireKey(root, "encoder_bits"), 10, 24);
+  std::tie(f.encoder_noise_min_counts, f.encoder_noise_max_counts) =
+      readInterval(config::requireKey(root, "encoder_noise_counts"), config::NumberRange::closed(0.0, 100.0));
+  std::tie(f.torque_quantum_min_Nm, f.torque_quantum_max_Nm) = readInterval(config::requireKey(root, "torque_quantum_Nm"), config::NumberRange::closed(0.0, 1.0));
+  std::tie(f.delay_min_cycles, f.delay_max_cycles) = readIntInterval(config::requireKey(root, "transport_delay_cycles"), 0, 10);
+  const YamlField dj = config::requireKey(root, "dead_joints");
+  f.dead_joints.clear();
+  for (std::size_t i = 0, n = config::requireSequence(dj); i < n; ++i) f.dead_joints.push_back(config::readInt(config::element(dj, i), 1, 6));
+  if (f.dead_joints.empty()) config::fail(dj, "empty", "one or more joints 1..6");
+  std::tie(f.fault_min_s, f.fault_max_s) = readInterval(config::requireKey(root, "fault_time_s"), config::NumberRange::nonNegative());
+  for (const FamilyBase& b : f.bases) {
+    if (f.fault_max_s > b.scenario.experiment.duration_s) {
+      config::fail(config::requireKey(root, "fault_time_s"), "ends after " + b.scenario_path + "'s duration_s " + config::formatNumber(b.scenario.experiment.duration_s),
+                   "fault times within every base's duration");
+    }
+  }
+  f.second_fault_share = config::readDouble(config::requireKey(root, "second_fault_share"), config::NumberRange::closed(0.0, 1.0));
+  if (f.second_fault_share > 0.0 && f.dead_joints.size() < 2) {
+    config::fail(config::requireKey(root, "second_fault_share"), "a second fault needs a second joint", "two or more dead_joints, or 0");
+  }
+  const YamlField paths = config::requireKey(root, "paths");
+  f.paths.clear();
+  for (std::size_t i = 0, n = config::requireSequence(paths); i < n; ++i) {
+    f.paths.push_back(config::readChoice(config::element(paths, i), {"paper", "further_out", "lower", "faster"}));
+  }
+  if (f.paths.empty()) config::fail(paths, "empty", "one or more of paper, further_out, lower, faster");
+  return f;
+}
+
+std::vector<FamilyMember> drawMembers(const RobustnessFamily& f) {
+  std::vector<FamilyMember> out;
+  out.reserve(static_cast<std::size_t>(f.members));
+  for (int k = 0; k < f.members; ++k) {
+    FamilyMember m;
+    m.seed = memberSeed(f.seed, static_cast<std::uint64_t>(k));
+    std::mt19937_64 rng(m.seed);
+    const auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+    const auto pick = [&](std::size_t n) { return std::uniform_int_distribution<std::size_t>(0, n - 1)(rng); };
+    const auto integer = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+    const FamilyBase& base = f.bases[pick(f.bases.size())];
+    config::Scenario s = base.scenario;
+    s.firmware.period_s = base.period_s;
+    s.plant.sim.period_s = base.period_s;
+    // The controllers' model: every link's mass (with its inertia), CoM and rotor, drawn per link.
+    fw::JointVec dm, dc, dr;
+    for (int i = 0; i < fw::kNumJoints; ++i) {
+      dm(i) = uniform(-f.nominal_error.link_mass_rel, f.nominal_error.link_mass_rel);
+      dc(i) = uniform(-f.nominal_error.com_rel, f.nominal_error.com_rel);
+      dr(i) = uniform(-f.nominal_error.rotor_inertia_rel, f.nominal_error.rotor_inertia_rel);
+    }
+    s.firmware.nominal_model = fw::perturbedInertias(s.firmware.nominal_model, dm, dc, dr);
+    // Sensing and actuation.
+    sim::SimOptions& o = s.plant.sim;
+    const double payload_kg = uniform(f.payload_min_kg, f.payload_max_kg);
+    if (o.payload.mass_kg > 0.0) {
+      o.payload.inertia_com_kgm2 *= payload_kg / o.payload.mass_kg;
+    } else {
+      o.payload.com_flange_m = fw::Vec3(0.0, 0.0, 0.05);
+      o.payload.inertia_com_kgm2 = fw::Mat3::Identity() * (0.4 * payload_kg * 0.05 * 0.05);
+    }
+    o.payload.mass_kg = payload_kg;
+    const int bits = integer(f.encoder_bits_min, f.encoder_bits_max);
+    o.encoder_counts_per_rev = 1u << bits;
+    o.encoder_noise_counts = uniform(f.encoder_noise_min_counts, f.encoder_noise_max_counts);
+    o.torque_quantum_Nm = uniform(f.torque_quantum_min_Nm, f.torque_quantum_max_Nm);
+    o.transport_delay_cycles = integer(f.delay_min_cycles, f.delay_max_cycles);
+    o.noise_seed = m.seed;
+    // Faults: one dead actuator, sometimes a second one 0.5-1.5 s later on another joint.
+    sim::FaultSpec first = s.experiment.faults.empty() ? sim::FaultSpec{} : s.experiment.faults.front();
+    first.kind = sim::FaultKind::kActuatorDeadReported;
+    first.at_cycle = -1;
+    first.joint = f.dead_joints[pick(f.dead_joints.size())];
+    first.at_s = uniform(f.fault_min_s, f.fault_max_s);
+    s.experiment.faults = {first};
+    std::string faults = "j" + std::to_string(first.joint) + "@" + shortNumber(first.at_s);
+    if (uniform(0.0, 1.0) < f.second_fault_share) {
+      std::vector<int> others;
+      for (int j : f.dead_joints) {
+        if (j != first.joint) others.push_back(j);
+      }
+      sim::FaultSpec second = first;
+      second.joint = others[pick(others.size())];
+      second.at_s = first.at_s + uniform(0.5, 1.5);
+      if (second.at_s < s.experiment.duration_s - 0.5) {
+        s.experiment.faults.push_back(second);
+        faults += "+j" + std::to_string(second.joint) + "@" + shortNumber(second.at_s);
+      }
+    }
+    const std::string variant = f.paths[pick(f.paths.size())];
+    applyPathVariant(variant, s.experiment.path);
+    char name[160];
+    std::snprintf(name, sizeof name, "m%02d_T%s_%s_%s", k, shortNumber(base.period_s).c_str(), faults.c_str(), variant.c_str());
+    m.name = name;
+    s.name = f.name + "/" + m.name;
+    char summary[400];
+    std::snprintf(summary, sizeof summary,
+                  "T %s s; nominal mass %+.0f..%+.0f %%, CoM %+.0f..%+.0f %%, rotor %+.0f..%+.0f %%; payload %.2f kg; 2^%d counts, "
+                  "noise %.2f; torque step %.3f N.m; delay %d; faults %s; path %s",
+                  shortNumber(base.period_s).c_str(), 100 * dm.minCoeff(), 100 * dm.maxCoeff(), 100 * dc.minCoeff(),
+                  100 * dc.maxCoeff(), 100 * dr.minCoeff(), 100 * dr.maxCoeff(), payload_kg, bits, o.encoder_noise_counts,
+                  o.torque_quantum_Nm, o.transport_delay_cycles, faults.c_str(), variant.c_str());
+    m.summary = summary;
+    try {
+      sim::validate(s.simOptions());
+      const fw::ControlModel model(s.firmware.nominal_model, 1.0);
+      fw::CartesianTaskParams params = s.firmware.task;
+      params.period_s = s.firmware.period_s;
+      const fw::CartesianTask task(model, fw::makePath(s.experiment.path), s.experiment.path.flange_orientation_W,
+                                   s.experiment.path.ik_branch_guess_rad, params);
+    } catch (const std::invalid_argument& e) {
+      throw config::ConfigError(f.source_path + ": member " + m.name + " (" + m.summary + "): " + e.what() +
+                                "; allowed: members whose path the IK solves (change `paths` or the base)");
+    }
+    m.scenario = std::move(s);
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+int runRobustness(const RobustnessFamily& family, const RobustnessOptions& options) {
+  const std::vector<FamilyMember> members = drawMembers(family);
+  const std::size_t nc = family.controllers.size(), n = members.size() * nc;
+  std::vector<RunResult> results(n);
+  std::vector<std::string> errors(n);
+  std::atomic<std::size_t> done{0};
+  const bool show = options.progress && ::isatty(STDERR_FILENO) == 1;
+  const auto t0 = std::chrono::steady_clock::now();
+  parallelFor(n, [&](std::size_t i) {
+    try {
+      results[i] = runController(members[i / nc].scenario, family.controllers[i % nc], 50);
+    } catch (const std::exception& e) {
+      errors[i] = e.what();
+    }
+    const std::size_t d = ++done;
+    if (show) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::fprintf(stderr, "\rrobustness: %zu/%zu runs, %.0f s", d, n, s);
+    }
+  });
+  if (show) std::fputc('\n', stderr);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  // The table: per member, each controller's post-fault Cartesian RMSe [mm] and max active-joint
+  // error after t_c [mrad]; '!' marks not finite, '*' a clamped command.
+  std::printf("%-44s", "member");
+  for (const std::string& c : family.controllers) std::printf(" %18s", c.c_str());
+  std::printf("\n%-44s", "");
+  for (std::size_t c = 0; c < nc; ++c) std::printf(" %18s", "pf mm / mrad");
+  std::printf("\n");
+  Json jm = Json::array();
+  int failures_total = 0;
+  for (std::size_t k = 0; k < members.size(); ++k) {
+    std::printf("%-44s", members[k].name.c_str());
+    Json jc = Json::object();
+    for (std::size_t c = 0; c < nc; ++c) {
+      const std::size_t i = k * nc + c;
+      if (!errors[i].empty()) {
+        std::printf(" %18s", "error");
+        jc[family.controllers[c]] = {{"error", errors[i]}};
+        ++failures_total;
+        continue;
+      }
+      const RunMetrics& m = results[i].metrics;
+      char cell[64];
+      std::snprintf(cell, sizeof cell, "%s%.4g / %.3g%s", m.finite ? "" : "!", 1e3 * m.post_fault_cart_rmse_m,
+                    1e3 * m.max_active_err_after_tc_rad, m.within_torque_limits ? "" : "*");
+      std::printf(" %18s", cell);
+      jc[family.controllers[c]] = metricsJson(m);
+    }
+    std::printf("\n");
+    jm.push_back({{"name", members[k].name}, {"seed", members[k].seed}, {"drawn", members[k].summary},
+                  {"period_s", members[k].scenario.firmware.period_s}, {"controllers", jc}});
+  }
+
+  // Summary per controller: worst, median, failures (not finite, or an error).
+  Json js = Json::object();
+  std::printf("\n%-10s %14s %14s %14s %14s %9s %9s %12s\n", "controller", "pf RMSe med", "pf RMSe worst", "err>tc med",
+              "err>tc worst", "finite", "in limits", "best of all");
+  for (std::size_t c = 0; c < nc; ++c) {
+    std::vector<double> pf, err;
+    int not_finite = 0, clamped = 0, errs = 0, best = 0;
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      const std::size_t i = k * nc + c;
+      if (!errors[i].empty()) {
+        ++errs;
+        continue;
+      }
+      const RunMetrics& m = results[i].metrics;
+      if (!m.finite) ++not_finite;
+      if (!m.within_torque_limits) ++clamped;
+      pf.push_back(m.finite ? m.post_fault_cart_rmse_m : std::numeric_limits<double>::infinity());
+      err.push_back(m.finite ? m.max_active_err_after_tc_rad : std::numeric_limits<double>::infinity());
+      bool is_best = m.finite;
+      for (std::size_t o = 0; o < nc && is_best; ++o) {
+        const std::size_t io = k * nc + o;
+        if (o != c && errors[io].empty() && results[io].metrics.finite && results[io].metrics.post_fault_cart_rmse_m < m.post_fault_cart_rmse_m) is_best = false;
+      }
+      if (is_best) ++best;
+    }
+    const auto median = [](std::vector<double> v) -> double {
+      if (v.empty()) return std::nan("");
+      std::sort(v.begin(), v.end());
+      return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+    };
+    const auto worst = [](const std::vector<double>& v) -> double { return v.empty() ? std::nan("") : *std::max_element(v.begin(), v.end()); };
+    const std::size_t total = members.size();
+    std::printf("%-10s %11.4g mm %11.4g mm %9.3g mrad %9.3g mrad %5zu/%zu %5zu/%zu %8d/%zu\n", family.controllers[c].c_str(),
+                1e3 * median(pf), 1e3 * worst(pf), 1e3 * median(err), 1e3 * worst(err), total - not_finite - errs, total,
+                total - clamped - errs, total, best, total);
+    js[family.controllers[c]] = {
+        {"post_fault_cart_rmse_m", {{"median", jsonNumber(median(pf))}, {"worst", jsonNumber(worst(pf))}}},
+        {"max_active_err_after_tc_rad", {{"median", jsonNumber(median(err))}, {"worst", jsonNumber(worst(err))}}},
+        {"failures", {{"not_finite", not_finite}, {"outside_torque_limits", clamped}, {"errors", errs}}},
+        {"best_post_fault_rmse", best},
+    };
+  }
+  std::printf("%zu members x %zu controllers in %.1f s wall\n", members.size(), nc, wall_s);
+  const Json j = {{"family", family.name}, {"source", family.source_path}, {"seed", family.seed},
+                  {"members", jm}, {"summary", js}, {"wall_s", wall_s}};
+  std::filesystem::create_directories(options.out_dir);
+  writeJsonFile(j, options.out_dir + "/robustness.json");
+  std::printf("wrote %s/robustness.json\n", options.out_dir.c_str());
+  return failures_total == 0 ? 0 : 1;
+}
+
+}  // namespace tdvdc::app

@@ -1,0 +1,66 @@
+// The robustness family (docs/scenarios/robustness_family.yaml, format in docs/scenario_format.md
+// "Robustness family"): members drawn reproducibly from a seed around shipped base scenarios, and
+// `tdvdc robustness`, which runs every listed controller on every member across cores and writes
+// DIR/robustness.json (docs/results_format.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "config/scenario_file.hpp"
+#include "tdvdc/firmware/tde_margin.hpp"
+
+namespace tdvdc::app {
+
+struct FamilyBase {
+  double period_s = 1e-4;
+  std::string scenario_path;
+  config::Scenario scenario;  // loaded at set-up; members copy and perturb it
+};
+
+struct RobustnessFamily {
+  std::string name;
+  std::string description;
+  std::string source_path;
+  std::uint64_t seed = 1;
+  int members = 50;
+  std::vector<std::string> controllers;
+  std::vector<FamilyBase> bases;                 // one drawn per member, uniformly
+  fw::InertiaErrorBox nominal_error;             // on the controllers' nominal model, per link
+  double payload_min_kg = 0.0, payload_max_kg = 3.0;
+  int encoder_bits_min = 18, encoder_bits_max = 20;  // counts/rev = 2^bits
+  double encoder_noise_min_counts = 0.5, encoder_noise_max_counts = 1.0;
+  double torque_quantum_min_Nm = 0.0, torque_quantum_max_Nm = 0.05;
+  int delay_min_cycles = 0, delay_max_cycles = 2;
+  std::vector<int> dead_joints{4, 5, 6};         // 1-based
+  double fault_min_s = 0.5, fault_max_s = 6.0;
+  double second_fault_share = 0.2;               // members with a second dead actuator
+  std::vector<std::string> paths{"paper"};       // paper, further_out, lower, faster
+};
+
+// Throws ConfigError naming the file, line, key, value and what is allowed. Base scenario paths
+// are relative to the family file's directory.
+RobustnessFamily loadFamily(const std::string& path);
+
+struct FamilyMember {
+  std::string name;     // "m07_T1e-04_j5@2.31_faster" and the like
+  std::uint64_t seed = 0;
+  std::string summary;  // what was drawn, one line
+  config::Scenario scenario;
+};
+
+// The members, member k from its own seed (the family's seed and k): the same file gives the
+// same members. Throws ConfigError if a drawn path leaves the workspace (naming the member).
+std::vector<FamilyMember> drawMembers(const RobustnessFamily& family);
+
+struct RobustnessOptions {
+  std::string out_dir;
+  bool progress = true;  // a progress line on stderr when it is a terminal
+};
+
+// Runs the family; prints the table, writes DIR/robustness.json. Returns 0, or 1 if a controller
+// failed to run (an exception) on some member.
+int runRobustness(const RobustnessFamily& family, const RobustnessOptions& options);
+
+}  // namespace tdvdc::app
