@@ -195,3 +195,11 @@ add_test(NAME check_config_bad_inputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_bad_inputs.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
                  ${CMAKE_BINARY_DIR}/test-out/check_config_bad_inputs)
 set_tests_properties(check_config_shipped check_config_bad_inputs PROPERTIES LABELS config TIMEOUT 300)
+
+# The TDE stability margin (docs/controller.md "Stability margin").
+tdvdc_test(test_tde_margin test_tde_margin.cpp)
+target_link_libraries(test_tde_margin PRIVATE tdvdc_app)
+
+# The robustness family's loader and draw (docs/scenario_format.md "Robustness family").
+tdvdc_test(test_robustness test_robustness.cpp)
+target_link_libraries(test_robustness PRIVATE tdvdc_app)

@@ -9,6 +9,7 @@
 #include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
 #include "config/yaml_checked.hpp"
+#include "robustness.hpp"
 #include "tdvdc/hal/bus_budget.hpp"
 
 namespace tdvdc::app {
@@ -423,7 +424,7 @@ void printModels(Printer& p, const cfg::Scenario& s) {
   }
 }
 
-enum class FileKind { kRun, kScenario };
+enum class FileKind { kRun, kScenario, kFamily };
 
 // By content: a run file has the top-level key `scenario` (which a scenario never has); a scenario
 // has `trajectory`, `models` or `period_s` (which a run file never has). The loader then checks
@@ -431,11 +432,13 @@ enum class FileKind { kRun, kScenario };
 FileKind fileKind(const cfg::YamlField& root) {
   constexpr const char* kExpected =
       "a run file (a map with the key 'scenario', docs/run_format.md) or a scenario (a map with the keys "
-      "'period_s', 'models', 'trajectory', ..., docs/scenario_format.md)";
+      "'period_s', 'models', 'trajectory', ..., docs/scenario_format.md) or a robustness family (a map with "
+      "the key 'bases', docs/scenario_format.md \"Robustness family\")";
   if (!root.node.IsMap()) {
     cfg::fail(root, "got " + cfg::writtenValue(root.node) + ", neither a run file nor a scenario", kExpected);
   }
   if (cfg::optionalKey(root, "scenario")) return FileKind::kRun;
+  if (cfg::optionalKey(root, "bases")) return FileKind::kFamily;  // neither other kind has it
   for (const char* k : {"trajectory", "models", "period_s"}) {
     if (cfg::optionalKey(root, k)) return FileKind::kScenario;
   }
@@ -443,7 +446,43 @@ FileKind fileKind(const cfg::YamlField& root) {
   for (auto it = root.node.begin(); it != root.node.end(); ++it) {
     if (it->first.IsScalar()) keys += (keys.empty() ? "" : ", ") + it->first.Scalar();
   }
-  cfg::fail(root, "a map with the keys " + keys + ": neither a run file nor a scenario", kExpected);
+  cfg::fail(root, "a map with the keys " + keys + ": neither a run file, a scenario nor a robustness family", kExpected);
+}
+
+// A family: its keys as loaded, then every member as drawn (each member's path is checked).
+void printFamily(Printer& p, const RobustnessFamily& f) {
+  p.kv("name", yamlString(f.name));
+  p.kv("description", yamlString(f.description));
+  p.kv("seed", std::to_string(f.seed));
+  p.kv("members", std::to_string(f.members));
+  std::string ctl;
+  for (const std::string& c : f.controllers) ctl += (ctl.empty() ? "" : ", ") + c;
+  p.kv("controllers", "[" + ctl + "]");
+  p.open("bases");
+  for (const FamilyBase& b : f.bases) {
+    p.item("period_s", num(b.period_s));
+    p.kv("scenario", yamlString(b.scenario_path));
+    p.close();
+  }
+  p.close();
+  p.kv("nominal_error", "{link_mass_rel: " + num(f.nominal_error.link_mass_rel) + ", com_rel: " + num(f.nominal_error.com_rel) +
+                            ", rotor_inertia_rel: " + num(f.nominal_error.rotor_inertia_rel) + "}");
+  const auto interval = [&](const char* key, double a, double b) { p.kv(key, "[" + num(a) + ", " + num(b) + "]"); };
+  interval("payload_kg", f.payload_min_kg, f.payload_max_kg);
+  interval("encoder_bits", f.encoder_bits_min, f.encoder_bits_max);
+  interval("encoder_noise_counts", f.encoder_noise_min_counts, f.encoder_noise_max_counts);
+  interval("torque_quantum_Nm", f.torque_quantum_min_Nm, f.torque_quantum_max_Nm);
+  interval("transport_delay_cycles", f.delay_min_cycles, f.delay_max_cycles);
+  std::string dj;
+  for (int j : f.dead_joints) dj += (dj.empty() ? "" : ", ") + std::to_string(j);
+  p.kv("dead_joints", "[" + dj + "]");
+  interval("fault_time_s", f.fault_min_s, f.fault_max_s);
+  p.kv("second_fault_share", num(f.second_fault_share));
+  std::string paths;
+  for (const std::string& v : f.paths) paths += (paths.empty() ? "" : ", ") + v;
+  p.kv("paths", "[" + paths + "]");
+  p.comment("the members as drawn (every path solved by the IK):");
+  for (const FamilyMember& m : drawMembers(f)) p.comment(m.name + " (seed " + std::to_string(m.seed) + "): " + m.summary);
 }
 
 }  // namespace
@@ -461,6 +500,10 @@ int runCheckConfig(const std::string& path, std::FILE* out, std::FILE* err) {
       p.document("scenario file " + c.scenario_path + " (as the run uses it)");
       printScenario(p, c.scenario);
       printModels(p, c.scenario);
+    } else if (fileKind(root) == FileKind::kFamily) {
+      const RobustnessFamily f = loadFamily(path);
+      p.comment("tdvdc check-config: " + path + ": a valid robustness family (docs/scenario_format.md), resolved");
+      printFamily(p, f);
     } else {
       const cfg::Scenario s = cfg::parseScenario(file.text, path, file.base_dir);
       p.comment("tdvdc check-config: " + path + ": a valid scenario (docs/scenario_format.md), resolved with its defaults");

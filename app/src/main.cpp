@@ -45,6 +45,7 @@
 #include "parallel_for.hpp"
 #include "progress.hpp"
 #include "report.hpp"
+#include "robustness.hpp"
 #include "rt_run.hpp"
 #include "check_config.hpp"
 #include "runner.hpp"
@@ -286,6 +287,24 @@ Command addCheckConfig(CLI::App& top) {
   return {c, [file] { return app::runCheckConfig(*file, stdout, stderr); }};
 }
 
+Command addRobustness(CLI::App& top) {
+  auto o = std::make_shared<app::RobustnessOptions>();
+  auto file = std::make_shared<std::string>();
+  auto quiet = std::make_shared<bool>(false);
+  CLI::App* c = top.add_subcommand("robustness", "every controller on every member of a robustness family");
+  c->footer("Draws the family's members from its seed (docs/scenario_format.md \"Robustness family\"), runs every\n"
+            "listed controller on each across cores, prints the table and the per-controller summary and writes\n"
+            "DIR/robustness.json (docs/results_format.md); exit 1 if a run threw.");
+  c->add_option("--family", *file, "the family file, e.g. docs/scenarios/robustness_family.yaml")->type_name("FILE")->required();
+  c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
+  addQuiet(c, *quiet);
+  return {c, [o, file, quiet] {
+            const app::RobustnessFamily f = app::loadFamily(*file);
+            o->progress = app::Progress::wanted(*quiet);
+            return app::runRobustness(f, *o);
+          }};
+}
+
 // ---- mjcf, faults, log2csv -------------------------------------------------------------------------
 
 Command addMjcf(CLI::App& top) {
@@ -457,7 +476,7 @@ int run(int argc, char** argv) {
   top.require_subcommand(0, 1);
   // Each command is one add*() here; a new one (check-config, soak) is one more line.
   std::vector<Command> commands = {
-      addDemo(top),   addScenario(top), addFaultMatrix(top), addSoak(top), addTune(top), addCheckConfig(top),   addMjcf(top),   addFaults(top),
+      addDemo(top),   addScenario(top), addFaultMatrix(top), addSoak(top), addRobustness(top), addTune(top), addCheckConfig(top),   addMjcf(top),   addFaults(top),
       addLog2csv(top), addRun(top),     addDrives(top),      addBudget(top), addDecode(top), addCsvdiff(top),
   };
   std::string topic;
