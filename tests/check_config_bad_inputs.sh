@@ -92,9 +92,9 @@ cc scenario_controllers_nosuch "--controllers" "'nosuch'" "listed: td_vdc, smc_p
 
 # ---- neither --------------------------------------------------------------------------------------
 printf 'name: a model?\ngravity_m_s2: [0, 0, -9.81]\n' >"$d/neither.yaml"
-cc neither "neither.yaml:" "neither a run file nor a scenario" "'scenario'" "'period_s', 'models', 'trajectory'" -- "$tdvdc" check-config "$d/neither.yaml"
+cc neither "neither.yaml:" "neither a run file, a scenario nor a robustness family" "'scenario'" "'period_s', 'models', 'trajectory'" -- "$tdvdc" check-config "$d/neither.yaml"
 printf -- '- 1\n- 2\n' >"$d/list.yaml"
-cc not_a_map "list.yaml:" "neither a run file nor a scenario" -- "$tdvdc" check-config "$d/list.yaml"
+cc not_a_map "list.yaml:" "neither a run file, a scenario nor a robustness family" -- "$tdvdc" check-config "$d/list.yaml"
 cc no_file "nosuch.yaml: cannot open file" -- "$tdvdc" check-config "$d/nosuch.yaml"
 
 # ---- run file -------------------------------------------------------------------------------------

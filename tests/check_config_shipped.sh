@@ -32,8 +32,19 @@ for f in "${files[@]}"; do
     fail "$f: exit $rc (want 0): $(cat "$err")"
     continue
   fi
-  if grep -v ': warning: bus interface ' "$err" | grep -q .; then fail "$f: unexpected stderr: $(cat "$err")"; fi
+  # Allowed on stderr: bus-budget warnings and the TDE margin check's (docs/controller.md).
+  if grep -v -e ': warning: bus interface ' -e ': controllers.td_vdc.gamma = .* TDE ' "$err" | grep -q .; then
+    fail "$f: unexpected stderr: $(cat "$err")"
+  fi
   head -1 "$out" | grep -q "^# tdvdc check-config: $f: a valid" || fail "$f: first line: $(head -1 "$out")"
+  if head -1 "$out" | grep -q ': a valid robustness family'; then
+    # A family: its keys and every member as drawn; its resolution checked again below.
+    for key in '^seed: ' '^bases:$' '^  - period_s: ' '^    scenario: /' '^nominal_error:$' '^paths: ' '^# m00_'; do
+      grep -q -- "$key" "$out" || fail "$f: no line matching '$key' in the output"
+    done
+    members=$(grep -c '^# m[0-9]' "$out")
+    [ "$members" -eq "$(sed -n 's/^members: //p' "$out")" ] || fail "$f: $members members printed"
+  else
   # every section, defaults included, even where the file leaves them out
   for key in '^period_s: ' '^fault_monitor:$' '^  probe_max_boost: ' '^reactions:$' '^feasibility:$' '^plant:$' \
              '^  brake_torque_fraction: ' '^  payload:$' '^  - name: ' '^gravity_m_s2: '; do
@@ -45,6 +56,7 @@ for f in "${files[@]}"; do
         grep -q -- "$key" "$out" || fail "$f: no line matching '$key' in the output"
       done ;;
   esac
+  fi
   # Round trip: the first document (this file's own keys, paths absolute) checked again.
   sed -n '2,/^---/p' "$out" | sed '$d' >"$work/$name.again.yaml"
   "$tdvdc" check-config "$work/$name.again.yaml" >"$work/$name.again.out" 2>"$work/$name.again.err"

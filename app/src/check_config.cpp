@@ -10,6 +10,7 @@
 #include "config/scenario_file.hpp"
 #include "config/yaml_checked.hpp"
 #include "robustness.hpp"
+#include "tde_margin_check.hpp"
 #include "tdvdc/hal/bus_budget.hpp"
 
 namespace tdvdc::app {
@@ -435,7 +436,7 @@ FileKind fileKind(const cfg::YamlField& root) {
       "'period_s', 'models', 'trajectory', ..., docs/scenario_format.md) or a robustness family (a map with "
       "the key 'bases', docs/scenario_format.md \"Robustness family\")";
   if (!root.node.IsMap()) {
-    cfg::fail(root, "got " + cfg::writtenValue(root.node) + ", neither a run file nor a scenario", kExpected);
+    cfg::fail(root, "got " + cfg::writtenValue(root.node) + ", neither a run file, a scenario nor a robustness family", kExpected);
   }
   if (cfg::optionalKey(root, "scenario")) return FileKind::kRun;
   if (cfg::optionalKey(root, "bases")) return FileKind::kFamily;  // neither other kind has it
@@ -449,15 +450,26 @@ FileKind fileKind(const cfg::YamlField& root) {
   cfg::fail(root, "a map with the keys " + keys + ": neither a run file, a scenario nor a robustness family", kExpected);
 }
 
+// "[a, b, c]" (append only: GCC 12's -Wrestrict misfires on chained string operator+).
+template <typename T, typename F>
+std::string bracketList(const std::vector<T>& items, F text) {
+  std::string out("[");
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (i > 0) out.append(", ");
+    out.append(text(items[i]));
+  }
+  out.append("]");
+  return out;
+}
+
 // A family: its keys as loaded, then every member as drawn (each member's path is checked).
 void printFamily(Printer& p, const RobustnessFamily& f) {
+  const auto same = [](const std::string& v) { return v; };
   p.kv("name", yamlString(f.name));
   p.kv("description", yamlString(f.description));
   p.kv("seed", std::to_string(f.seed));
   p.kv("members", std::to_string(f.members));
-  std::string ctl;
-  for (const std::string& c : f.controllers) ctl += (ctl.empty() ? "" : ", ") + c;
-  p.kv("controllers", "[" + ctl + "]");
+  p.kv("controllers", bracketList(f.controllers, same));
   p.open("bases");
   for (const FamilyBase& b : f.bases) {
     p.item("period_s", num(b.period_s));
@@ -465,24 +477,27 @@ void printFamily(Printer& p, const RobustnessFamily& f) {
     p.close();
   }
   p.close();
-  p.kv("nominal_error", "{link_mass_rel: " + num(f.nominal_error.link_mass_rel) + ", com_rel: " + num(f.nominal_error.com_rel) +
-                            ", rotor_inertia_rel: " + num(f.nominal_error.rotor_inertia_rel) + "}");
-  const auto interval = [&](const char* key, double a, double b) { p.kv(key, "[" + num(a) + ", " + num(b) + "]"); };
+  p.open("nominal_error");
+  p.kv("link_mass_rel", num(f.nominal_error.link_mass_rel));
+  p.kv("com_rel", num(f.nominal_error.com_rel));
+  p.kv("rotor_inertia_rel", num(f.nominal_error.rotor_inertia_rel));
+  p.close();
+  const auto interval = [&](const char* key, double a, double b) { p.kv(key, bracketList(std::vector<double>{a, b}, [](double v) { return num(v); })); };
   interval("payload_kg", f.payload_min_kg, f.payload_max_kg);
   interval("encoder_bits", f.encoder_bits_min, f.encoder_bits_max);
   interval("encoder_noise_counts", f.encoder_noise_min_counts, f.encoder_noise_max_counts);
   interval("torque_quantum_Nm", f.torque_quantum_min_Nm, f.torque_quantum_max_Nm);
   interval("transport_delay_cycles", f.delay_min_cycles, f.delay_max_cycles);
-  std::string dj;
-  for (int j : f.dead_joints) dj += (dj.empty() ? "" : ", ") + std::to_string(j);
-  p.kv("dead_joints", "[" + dj + "]");
+  p.kv("dead_joints", bracketList(f.dead_joints, [](int j) { return std::to_string(j); }));
   interval("fault_time_s", f.fault_min_s, f.fault_max_s);
   p.kv("second_fault_share", num(f.second_fault_share));
-  std::string paths;
-  for (const std::string& v : f.paths) paths += (paths.empty() ? "" : ", ") + v;
-  p.kv("paths", "[" + paths + "]");
+  p.kv("paths", bracketList(f.paths, same));
   p.comment("the members as drawn (every path solved by the IK):");
-  for (const FamilyMember& m : drawMembers(f)) p.comment(m.name + " (seed " + std::to_string(m.seed) + "): " + m.summary);
+  for (const FamilyMember& m : drawMembers(f)) {
+    std::string line(m.name);
+    line.append(" (seed ").append(std::to_string(m.seed)).append("): ").append(m.summary);
+    p.comment(line);
+  }
 }
 
 }  // namespace
@@ -500,6 +515,7 @@ int runCheckConfig(const std::string& path, std::FILE* out, std::FILE* err) {
       p.document("scenario file " + c.scenario_path + " (as the run uses it)");
       printScenario(p, c.scenario);
       printModels(p, c.scenario);
+      for (const std::string& w : checkTdeMargin(c.scenario).warnings) std::fprintf(err, "%s\n", w.c_str());
     } else if (fileKind(root) == FileKind::kFamily) {
       const RobustnessFamily f = loadFamily(path);
       p.comment("tdvdc check-config: " + path + ": a valid robustness family (docs/scenario_format.md), resolved");
@@ -509,6 +525,7 @@ int runCheckConfig(const std::string& path, std::FILE* out, std::FILE* err) {
       p.comment("tdvdc check-config: " + path + ": a valid scenario (docs/scenario_format.md), resolved with its defaults");
       printScenario(p, s);
       printModels(p, s);
+      for (const std::string& w : checkTdeMargin(s).warnings) std::fprintf(err, "%s\n", w.c_str());
     }
     std::fflush(out);
     return 0;

@@ -50,6 +50,7 @@
 #include "check_config.hpp"
 #include "runner.hpp"
 #include "soak.hpp"
+#include "tde_margin_check.hpp"
 #include "telemetry_log.hpp"
 #include "tune.hpp"
 #include "tdvdc/sim_hal/mjcf.hpp"
@@ -90,6 +91,13 @@ std::string joined(const std::vector<std::string>& v) {
   std::string out;
   for (const auto& s : v) out.append(out.empty() ? "" : ", ").append(s);
   return out;
+}
+
+// The TDE margin check of a loaded scenario (docs/controller.md "Stability margin"): warnings on
+// stderr, never a refusal.
+const config::Scenario& warnTdeMargin(const config::Scenario& s) {
+  for (const std::string& w : app::checkTdeMargin(s).warnings) std::fprintf(stderr, "tdvdc: %s\n", w.c_str());
+  return s;
 }
 
 // --quiet: no progress line (there is none either when stderr is not a terminal).
@@ -157,6 +165,7 @@ std::vector<app::RunResult> runAll(const config::Scenario& s, const std::vector<
 
 int runScenario(const ScenarioArgs& a, bool controllers_given) {
   const config::Scenario s = config::loadScenario(a.file);
+  warnTdeMargin(s);
   const std::vector<std::string> listed = s.firmware.controllers.names();
   std::vector<std::string> names = listed;
   if (controllers_given) {
@@ -228,6 +237,7 @@ Command addFaultMatrix(CLI::App& top) {
   c->add_flag("--json", o->json, "print fault_matrix.json's document on stdout instead of the table (the summary line goes to stderr)");
   return {c, [o, file, quiet] {
             const config::Scenario s = config::loadScenario(*file);
+            warnTdeMargin(s);
             if (!s.firmware.controllers.td_vdc) {
               throw config::ConfigError(*file + ": controllers: fault-matrix runs td_vdc, which the scenario does not list");
             }
@@ -251,6 +261,7 @@ Command addTune(CLI::App& top) {
   addQuiet(c, *quiet);
   return {c, [o, file, quiet] {
             const config::Scenario s = config::loadScenario(*file);
+            warnTdeMargin(s);
             const std::vector<std::string> listed = s.firmware.controllers.names();
             if (std::find(listed.begin(), listed.end(), o->controller) == listed.end()) {
               throw app::UsageError("tune: --controller: '" + o->controller + "' is not listed in " + *file + " (listed: " +
@@ -274,7 +285,7 @@ Command addSoak(CLI::App& top) {
       ->type_name("S")
       ->check(app::numberIn(0.0, 3600.0));
   c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
-  return {c, [o, file] { return app::runSoakCommand(config::loadScenario(*file), *o); }};
+  return {c, [o, file] { return app::runSoakCommand(warnTdeMargin(config::loadScenario(*file)), *o); }};
 }
 
 Command addCheckConfig(CLI::App& top) {
@@ -344,6 +355,7 @@ struct RunArgs {
 
 int runRun(const RunArgs& a, const CLI::App& c) {
   config::RunConfig rc = config::loadRunConfig(a.config);
+  warnTdeMargin(rc.scenario);
   const bool backend_given = c.count("--backend") > 0, codec_given = c.count("--codec") > 0;
   if (backend_given || codec_given) {
     config::BusBackend backend = rc.bus.backend;

@@ -102,7 +102,7 @@ RobustnessFamily loadFamily(const std::string& path) {
     FamilyBase base;
     base.period_s = config::readDouble(config::requireKey(b, "period_s"), config::NumberRange::closed(1e-5, 1e-2));
     const YamlField sp = config::requireKey(b, "scenario");
-    base.scenario_path = (std::filesystem::path(dir) / config::readString(sp)).lexically_normal().string();
+    base.scenario_path = std::filesystem::absolute(std::filesystem::path(dir) / config::readString(sp)).lexically_normal().string();
     try {
       base.scenario = config::loadScenario(base.scenario_path);
     } catch (const config::ConfigError& e) {
