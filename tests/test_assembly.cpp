@@ -144,7 +144,10 @@ TEST(ControlLoop, AnOperatorResetSendsTheDrivesAFaultResetEdgeThatClearsATrip) {
   EXPECT_LT(err_m, 1e-3) << "back on the path";
 }
 
-TEST(ControlLoop, ABusErrorRaisesBusErrorOnEveryJointOnceAndStopsTheArm) {
+// The raw simulated drives (codec none) read a simulated bus-off as the CAN master and the
+// in-process codec bus do: bus_off (0x106) on every joint once, kPartial (no answers), not the
+// generic bus_error of a failed exchange.
+TEST(ControlLoop, ASimulatedBusOffRaisesBusOffOnEveryJointOnceAndStopsTheArm) {
   config::Scenario s = detectScenario();
   s.experiment.faults.push_back(faultAt(sim::FaultKind::kBusOff, 1, 2.0));
   app::FirmwareLoop fl(s, app::LoopOptions{});
@@ -155,16 +158,16 @@ TEST(ControlLoop, ABusErrorRaisesBusErrorOnEveryJointOnceAndStopsTheArm) {
   for (long k = 0; k < 30000; ++k) {
     loop.step(static_cast<double>(k) * T, T);
     for (int i = 0; i < loop.busEventCount(); ++i) {
-      EXPECT_EQ(loop.busEvent(i).code, fw::FaultCode::kBusError);
+      EXPECT_EQ(loop.busEvent(i).code, fw::FaultCode::kBusOff);
       EXPECT_EQ(loop.busEvent(i).joint, i) << "one event per joint of the bus";
       if (first_event_cycle < 0) first_event_cycle = k;
       ++events;
     }
   }
-  EXPECT_EQ(loop.lastStatus(), hal::CycleStatus::kBusError);
+  EXPECT_EQ(loop.lastStatus(), hal::CycleStatus::kPartial);
   EXPECT_EQ(events, 6) << "raised once per outage, on every joint";
   EXPECT_EQ(first_event_cycle, 20001) << "read in the cycle after the failed exchange";
-  EXPECT_EQ(fl.cycle().firstFault().code, fw::FaultCode::kBusError);
+  EXPECT_EQ(fl.cycle().firstFault().code, fw::FaultCode::kBusOff);
   EXPECT_EQ(fl.cycle().mode(), fw::Mode::kLatched) << "a safe stop, latched; nothing resumes by itself";
 }
 

@@ -176,7 +176,12 @@ TEST(BusTime, TheVirtualWireDeliversWhatFitsTheCycleAndCarriesTheBacklog) {
   side.reset(first);
   sim::Cia402DriveSide::Frames out;
   hal::CycleStatus st = hal::CycleStatus::kOk;
+  // The first SYNC after reset() is the master's set-up SYNC: no window, all 12 answers, the
+  // wire idle after it (the cyclic SYNCs count from 0).
   int n = side.sync(drives, out, st);
+  ASSERT_EQ(n, 12);
+  EXPECT_EQ(side.backlog_s(0), 0.0);
+  n = side.sync(drives, out, st);
   ASSERT_EQ(n, 2);
   EXPECT_EQ(out[0].frame.id, c4::kCobTpdo1Base + 1);
   EXPECT_EQ(out[1].frame.id, c4::kCobTpdo1Base + 2);
@@ -191,7 +196,7 @@ TEST(BusTime, TheVirtualWireDeliversWhatFitsTheCycleAndCarriesTheBacklog) {
   sim::Cia402DriveSide ok(sideConfig({0, 0, 1, 1, 2, 2}, 1'000'000, 1e-3));
   drives.start(first);
   ok.reset(first);
-  for (int k = 0; k < 2000; ++k) {
+  for (int k = 0; k < 2001; ++k) {  // the set-up SYNC and 2000
     EXPECT_EQ(ok.sync(drives, out, st), 12) << k;
   }
   for (int j = 0; j < 6; ++j) EXPECT_EQ(ok.lateFrames(j), 0u);
@@ -313,7 +318,7 @@ TEST(LoopbackBus, ASimulatedBusOffIsBusOffOnEveryJointOnceAsTheMasterReadsTheErr
   o.transport_delay_cycles = 1;
   sim::FaultSpec f;
   f.kind = sim::FaultKind::kBusOff;
-  f.at_cycle = 3;
+  f.at_cycle = 4;  // the plant's cycle 4 is the bus's cycle 3: start()'s set-up SYNC is plant cycle 0
   o.faults = {f};
   sim::SimulatedDrives drives(test::cb3Model(), o);
   drives.setInitialState(test::loadedPose(), fw::JointVec::Zero());

@@ -77,6 +77,10 @@ SocketCanBus::SocketCanBus(SocketCanConfig config) : config_(std::move(config)) 
     fail("node_conflict_window_syncs = " + std::to_string(config_.node_conflict_window_syncs) +
          ": >= node_conflict_syncs = " + std::to_string(config_.node_conflict_syncs) + " allowed");
   }
+  if (config_.sync_overflow != 0 && (config_.sync_overflow < 2 || config_.sync_overflow > c4::kSyncCounterMax)) {
+    fail("sync_overflow = " + std::to_string(config_.sync_overflow) + ": 0 (no SYNC counter) or 2.." +
+         std::to_string(c4::kSyncCounterMax) + " allowed (CiA 301 0x1019)");
+  }
   heartbeat_timeout_ns_ = static_cast<std::int64_t>(config_.heartbeat_timeout_s * 1e9);
   for (auto& m : drive_of_) m.fill(-1);
   for (int j = 0; j < kMaxDrives; ++j) {
@@ -129,8 +133,8 @@ void SocketCanBus::sendOrThrow(int i, const c4::CanFrame& frame, const char* wha
   }
 }
 
-void SocketCanBus::waitFor(const char* what, bool (SocketCanBus::*done)(int) const) {
-  const std::int64_t deadline = nowNs(CLOCK_MONOTONIC) + static_cast<std::int64_t>(config_.boot_timeout_s * 1e9);
+void SocketCanBus::waitFor(const char* what, bool (SocketCanBus::*done)(int) const, double timeout_s) {
+  const std::int64_t deadline = nowNs(CLOCK_MONOTONIC) + static_cast<std::int64_t>(timeout_s * 1e9);
   for (;;) {
     bool all = true;
     for (int j = 0; j < kMaxDrives; ++j) all = all && (this->*done)(j);
@@ -154,7 +158,7 @@ void SocketCanBus::waitFor(const char* what, bool (SocketCanBus::*done)(int) con
   for (int j = 0; j < kMaxDrives; ++j) {
     if (!(this->*done)(j)) missing += (missing.empty() ? "" : ", ") + driveName(j);
   }
-  throw std::runtime_error("socketcan: no " + std::string(what) + " within " + std::to_string(config_.boot_timeout_s) +
+  throw std::runtime_error("socketcan: no " + std::string(what) + " within " + std::to_string(timeout_s) +
                            " s from " + missing);
 }
 
@@ -240,6 +244,11 @@ void SocketCanBus::start(BusFeedback& first) {
   got1_.fill(false);
   got2_.fill(false);
   withheld_.fill(false);
+  owed1_.fill(false);
+  owed2_.fill(false);
+  expected_.fill(false);
+  last_late_sync_.fill(kNoSync);
+  sync_counter_ = 0;
   booted_.fill(false);
   hb_state_.fill(c4::NmtState::kBootUp);
   hb_ns_.fill(0);
@@ -259,15 +268,21 @@ void SocketCanBus::start(BusFeedback& first) {
   c4::CanFrame f;
   (void)c4::encodeNmt(c4::NmtCommand::kResetCommunication, 0, f);
   for (int i = 0; i < n_if_; ++i) sendOrThrow(i, f, "NMT reset communication (000#8200)");
-  waitFor("boot-up (70n#00)", &SocketCanBus::bootedUp);
-  // The master's heartbeat (pre-operational), NMT start, each drive's operational heartbeat and
-  // its first feedback (the simulated drive server's TPDOs on entering operational).
+  waitFor("boot-up (70n#00)", &SocketCanBus::bootedUp, config_.boot_timeout_s);
+  // The master's heartbeat (pre-operational), NMT start, each drive's operational heartbeat; then
+  // the set-up SYNC and each drive's answer to it, its first feedback. Synchronous TPDOs
+  // (transmission type 1..240, CiA 301) are sent only after a SYNC, so a real drive has nothing
+  // to say before it (docs/protocol.md, "Start-up sequence"). No RPDO precedes it: the drives
+  // apply their power-on values (controlword 0: they stay in switch on disabled).
   (void)c4::encodeHeartbeat(config_.master_node, c4::NmtState::kPreOperational, f);
   for (int i = 0; i < n_if_; ++i) sendOrThrow(i, f, "the master's heartbeat");
   (void)c4::encodeNmt(c4::NmtCommand::kStart, 0, f);
   for (int i = 0; i < n_if_; ++i) sendOrThrow(i, f, "NMT start (000#0100)");
-  waitFor("operational heartbeat (70n#05)", &SocketCanBus::operational);
-  waitFor("first feedback (TPDO1 180+n and TPDO2 280+n)", &SocketCanBus::hasFirstFeedback);
+  waitFor("operational heartbeat (70n#05)", &SocketCanBus::operational, config_.boot_timeout_s);
+  encodeNextSync(f);
+  for (int i = 0; i < n_if_; ++i) sendOrThrow(i, f, "the set-up SYNC (080)");
+  waitFor("answer (TPDO1 180+n and TPDO2 280+n) to the set-up SYNC", &SocketCanBus::hasFirstFeedback,
+          config_.reply_timeout_s);
   const std::int64_t real_now = nowNs(CLOCK_REALTIME);
   for (int j = 0; j < kMaxDrives; ++j) publish(j, real_now);
   (void)c4::encodeHeartbeat(config_.master_node, c4::NmtState::kOperational, f);
@@ -547,7 +562,28 @@ void SocketCanBus::handleTpdo(int i, int j, const c4::CanFrame& frame, std::uint
   // In lockstep, what is read before this cycle's SYNC answers the previous one.
   const bool late = phase == Phase::kBeforeSync && config_.lockstep && running_;
   bool& got = one ? got1_[k] : got2_[k];
+  bool& owed = one ? owed1_[k] : owed2_[k];
   Payload& acc = one ? acc1_[k] : acc2_[k];
+  const auto accept = [&] {
+    got = true;
+    acc.len = frame.len;
+    std::memcpy(acc.data.data(), frame.data.data(), frame.len);
+    if (one) {
+      scale_[k].apply(p1, staged_[k]);
+      staged_stamp_ns_[k] = stamp_ns;
+    } else {
+      scale_[k].apply(p2, staged_[k]);
+    }
+  };
+  if (got && owed && !late && phase == Phase::kAfterSync) {
+    // The second frame of this object in this wait from a drive that owed the previous SYNC's:
+    // a node answers each SYNC once and in order, so the first was that late reply (never this
+    // SYNC's sample) and this one answers this SYNC. Not a twin.
+    owed = false;
+    lateReply(j, sync_ - 1);
+    accept();
+    return;
+  }
   if (got) {
     // A second frame of this object for one SYNC: one node sends one. The first one stays.
     if (acc.len == frame.len && std::memcmp(acc.data.data(), frame.data.data(), frame.len) == 0) {
@@ -566,17 +602,11 @@ void SocketCanBus::handleTpdo(int i, int j, const c4::CanFrame& frame, std::uint
   if (late) {
     ++c.rx_late;  // the drive answered the previous SYNC after the wait: stale, not this sample
     ++dc.rx_late;
+    lateReply(j, sync_ - 1);
+    owed = false;  // it came: this cycle's first frame of the object is this SYNC's
     return;
   }
-  got = true;
-  acc.len = frame.len;
-  std::memcpy(acc.data.data(), frame.data.data(), frame.len);
-  if (one) {
-    scale_[k].apply(p1, staged_[k]);
-    staged_stamp_ns_[k] = stamp_ns;
-  } else {
-    scale_[k].apply(p2, staged_[k]);
-  }
+  accept();
 }
 
 void SocketCanBus::handle(int i, const c4::CanFrame& frame, std::int64_t stamp_ns, Phase phase) noexcept {
@@ -634,6 +664,26 @@ void SocketCanBus::handle(int i, const c4::CanFrame& frame, std::int64_t stamp_n
   }
 }
 
+void SocketCanBus::encodeNextSync(c4::CanFrame& f) noexcept {
+  if (config_.sync_overflow == 0) {
+    c4::encodeSync(f);
+    return;
+  }
+  // 1, 2, ..., sync_overflow, 1, ...: one count per SYNC produced, sent or not (a SYNC the
+  // kernel refused is a gap the drives see, as a lost one).
+  sync_counter_ = sync_counter_ == 0 || sync_counter_ >= config_.sync_overflow ? std::uint8_t{1}
+                                                                                : static_cast<std::uint8_t>(sync_counter_ + 1);
+  (void)c4::encodeSync(sync_counter_, f);
+}
+
+void SocketCanBus::lateReply(int j, std::uint64_t sync) noexcept {
+  const auto k = static_cast<std::size_t>(j);
+  if (last_late_sync_[k] == sync) return;  // one late reply per SYNC, whatever its frames
+  last_late_sync_[k] = sync;
+  ++drive_counters_[k].late_replies;
+  ++counters_[static_cast<std::size_t>(config_.drives[k].interface)].late_replies;
+}
+
 void SocketCanBus::publish(int j, std::int64_t realtime_now_ns) noexcept {
   const auto k = static_cast<std::size_t>(j);
   DriveFeedback& d = published_.drive[k];
@@ -680,9 +730,10 @@ CycleStatus SocketCanBus::cycle(const BusCommands& commands, BusFeedback& feedba
   const std::int64_t now = nowNs(CLOCK_MONOTONIC);
   const bool heartbeat_due = now - last_master_hb_ns_ >= static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);
   std::array<bool, kMaxCanInterfaces> synced{};
+  c4::CanFrame sync_frame;
+  encodeNextSync(sync_frame);
   for (int i = 0; i < n_if_; ++i) {
-    c4::encodeSync(f);
-    synced[static_cast<std::size_t>(i)] = send(i, f);
+    synced[static_cast<std::size_t>(i)] = send(i, sync_frame);
     if (heartbeat_due) {
       (void)c4::encodeHeartbeat(config_.master_node, c4::NmtState::kOperational, f);
       (void)send(i, f);
@@ -690,7 +741,9 @@ CycleStatus SocketCanBus::cycle(const BusCommands& commands, BusFeedback& feedba
   }
   if (heartbeat_due) last_master_hb_ns_ = now;
   // 3. Lockstep: wait for the TPDO1 + TPDO2 of this SYNC of every drive that can answer (its
-  // interface's SYNC went out and it is not bus-off), up to the reply timeout.
+  // interface's SYNC went out and it is not bus-off), up to the reply timeout. A drive that owes
+  // the previous SYNC's answer is waited for until a second frame of each owed object (the first
+  // was the late reply) or the timeout (then its one frame answers this SYNC: it skipped the last).
   if (config_.lockstep) {
     const std::int64_t deadline = now + static_cast<std::int64_t>(config_.reply_timeout_s * 1e9);
     for (;;) {
@@ -698,8 +751,8 @@ CycleStatus SocketCanBus::cycle(const BusCommands& commands, BusFeedback& feedba
       for (int j = 0; j < kMaxDrives; ++j) {
         const auto k = static_cast<std::size_t>(j);
         const auto i = static_cast<std::size_t>(config_.drives[k].interface);
-        const bool expected = synced[i] && if_state_[i].link_up && if_state_[i].bus != CanBusState::kBusOff;
-        all = all && (!expected || (got1_[k] && got2_[k]));
+        expected_[k] = synced[i] && if_state_[i].link_up && if_state_[i].bus != CanBusState::kBusOff;
+        all = all && (!expected_[k] || (got1_[k] && got2_[k] && !owed1_[k] && !owed2_[k]));
       }
       if (all || socket_error) break;
       const std::int64_t left = deadline - nowNs(CLOCK_MONOTONIC);
@@ -731,6 +784,9 @@ CycleStatus SocketCanBus::cycle(const BusCommands& commands, BusFeedback& feedba
   bool partial = false;
   for (int j = 0; j < kMaxDrives; ++j) {
     const auto k = static_cast<std::size_t>(j);
+    // What this SYNC's wait did not bring may still come (a late reply): owed in the next cycle.
+    owed1_[k] = config_.lockstep && expected_[k] && !got1_[k];
+    owed2_[k] = config_.lockstep && expected_[k] && !got2_[k];
     if (got1_[k] && got2_[k] && !withheld_[k]) {
       publish(j, real_now);
     } else {

@@ -154,7 +154,11 @@ Cia402DriveSide::Cia402DriveSide(const Cia402DriveConfig& config) : config_(conf
 }
 
 void Cia402DriveSide::reset(const hal::BusFeedback& sample) noexcept {
-  rpdo_.fill(c4::Rpdo1{});
+  // No RPDO received yet: the mapped objects at their power-on values (controlword 0, the brake
+  // output on), which the set-up SYNC applies (a drive in switch on disabled, braked).
+  c4::Rpdo1 power_on{};
+  power_on.digital_outputs = c4::kOutputBrake;
+  rpdo_.fill(power_on);
   state_.fill(PowerState::kSwitchOnDisabled);
   for (auto& h : hops_) h.fill(0);
   link_lost_syncs_.fill(-1);
@@ -162,6 +166,8 @@ void Cia402DriveSide::reset(const hal::BusFeedback& sample) noexcept {
   sample_ = sample;
   for (int j = 0; j < hal::kMaxDrives; ++j) sent_error_[static_cast<std::size_t>(j)] = sample.drive[static_cast<std::size_t>(j)].error_code;
   syncs_ = 0;
+  bus_syncs_ = 0;
+  setup_sync_ = true;
   wire_free_s_.fill(0.0);
   backlog_s_.fill(0.0);
   late_.fill(0);
@@ -213,16 +219,13 @@ int Cia402DriveSide::framesOf(int j, Frames& out, int n) const noexcept {
   return n + 2;
 }
 
-int Cia402DriveSide::currentFrames(Frames& out, int drive) const noexcept {
-  int n = 0;
-  for (int j = 0; j < hal::kMaxDrives; ++j) {
-    if (drive < 0 || j == drive) n = framesOf(j, out, n);
-  }
-  return n;
-}
-
 int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus& status) noexcept {
-  const std::uint64_t k_sync = syncs_;
+  // The set-up SYNC (the first after reset() / armSetupSync()) has no bus-time window: the
+  // master waits its reply timeout for it on an idle wire; the cyclic SYNCs count from 0 after it.
+  const bool setup = setup_sync_;
+  setup_sync_ = false;
+  const std::uint64_t k_sync = bus_syncs_;
+  if (!setup) ++bus_syncs_;
   const int link_timeout = drives.options().drive_silent_timeout_cycles;
   // 1. The latched controlwords act at this SYNC: one hop of each state machine.
   for (int j = 0; j < hal::kMaxDrives; ++j) {
@@ -244,6 +247,9 @@ int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus
   std::array<std::uint32_t, hal::kMaxDrives> seq{};
   for (int j = 0; j < hal::kMaxDrives; ++j) seq[static_cast<std::size_t>(j)] = sample_.drive[static_cast<std::size_t>(j)].sequence;
   status = drives.cycle(commands_, sample_);
+  // The simulated bus is off (the simulated drives report it as data since they are a DriveBus
+  // of their own): the drive side's callers send the error frame / raise bus_off.
+  if (drives.busOff()) status = hal::CycleStatus::kBusError;
   ++syncs_;
   // 3. The new sample: fault latch into the state machine, EMCY on a change, TPDO1, TPDO2.
   int n = 0;
@@ -269,7 +275,7 @@ int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus
     }
     n = framesOf(j, out, n);
   }
-  return config_.bus_time.enabled ? applyBusTime(k_sync, out, n) : n;
+  return config_.bus_time.enabled && !setup ? applyBusTime(k_sync, out, n) : n;
 }
 
 int Cia402DriveSide::applyBusTime(std::uint64_t k, Frames& out, int n) noexcept {
@@ -588,12 +594,12 @@ void CanDriveServer::handleNmt(int i, const c4::CanFrame& frame) noexcept {
         nmt_[k] = c4::NmtState::kOperational;
       }
       heartbeatNow();  // the state change at once
-      for (int j = 0; j < hal::kMaxDrives; ++j) {
-        if (!entered[static_cast<std::size_t>(j)]) continue;
-        // Simulated-drive convenience: the current sample once on entering operational, so that
-        // the master has its first feedback without a SYNC (which would step the plant).
-        const int n = side_.currentFrames(frames_, j);
-        for (int q = 0; q < n; ++q) queue(i, frames_[static_cast<std::size_t>(q)].frame);
+      // As a real drive with synchronous TPDOs (transmission type 1): nothing until a SYNC. The
+      // master's set-up SYNC that follows is answered like any other (one plant step, as
+      // Cia402LoopbackBus::start does), without a bus-time window; the SYNC counter restarts.
+      if (std::any_of(entered.begin(), entered.end(), [](bool e) { return e; })) {
+        side_.armSetupSync();
+        ports_[static_cast<std::size_t>(i)].last_sync_counter = 0;
       }
       break;
     }
@@ -625,7 +631,9 @@ void CanDriveServer::handle(int i, const c4::CanFrame& frame) noexcept {
       for (int j = 0; j < hal::kMaxDrives; ++j) {
         const auto k = static_cast<std::size_t>(j);
         if (config_.drives.interface[k] == i && nmt_[k] == c4::NmtState::kOperational) {
-          ports_[static_cast<std::size_t>(i)].sync_pending = true;
+          Port& p = ports_[static_cast<std::size_t>(i)];
+          p.sync_pending = true;
+          checkSyncCounter(p, s);
           return;
         }
       }
@@ -644,6 +652,32 @@ void CanDriveServer::handle(int i, const c4::CanFrame& frame) noexcept {
     default: break;
   }
   ++counters_.bad_frames;
+}
+
+void CanDriveServer::checkSyncCounter(Port& p, const c4::Sync& s) noexcept {
+  // CiA 301: with 0x1019 = 0 a SYNC has no data (else EMCY 0x8240, unexpected SYNC data length);
+  // with 2..240 each SYNC carries the counter, 1 first, +1 per SYNC, 1 again after the overflow
+  // value. A drive sees a lost SYNC as a gap; the master's TPDOs never carry the counter.
+  const std::uint8_t overflow = config_.sync_overflow;
+  if (overflow == 0) {
+    if (s.has_counter) ++counters_.sync_counter_errors;
+    return;
+  }
+  const std::uint8_t expected = p.last_sync_counter == 0 || p.last_sync_counter >= overflow
+                                    ? std::uint8_t{1}
+                                    : static_cast<std::uint8_t>(p.last_sync_counter + 1);
+  if (!s.has_counter || s.counter != expected) ++counters_.sync_counter_errors;
+  p.last_sync_counter = s.has_counter ? s.counter : 0;
+  counters_.last_sync_counter = p.last_sync_counter;
+}
+
+void CanDriveServer::releaseDelayed() noexcept {
+  // Queued before anything else the drives send now: a node's frames keep their order.
+  for (int q = 0; q < delayed_n_; ++q) {
+    const DriveFrame& d = delayed_[static_cast<std::size_t>(q)];
+    queue(config_.drives.interface[static_cast<std::size_t>(d.drive)], d.frame);
+  }
+  delayed_n_ = 0;
 }
 
 bool CanDriveServer::roundComplete() const noexcept {
@@ -732,6 +766,8 @@ void CanDriveServer::syncRound() noexcept {
     going_down[config_.drives.interface[static_cast<std::size_t>(f.drive)]] = true;
   }
   hal::CycleStatus status = hal::CycleStatus::kOk;
+  const std::uint64_t round = counters_.syncs;  // 0: the set-up SYNC
+  releaseDelayed();  // a held answer goes out before this SYNC's answers (it lost arbitration)
   const int n = side_.sync(drives_, frames_, status);
   ++counters_.syncs;
   for (Port& p : ports_) p.sync_pending = false;
@@ -750,6 +786,20 @@ void CanDriveServer::syncRound() noexcept {
       const int i = config_.drives.interface[k];
       if (nmt_[k] != c4::NmtState::kOperational) continue;  // a reset node sends no PDOs
       if (going_down[static_cast<std::size_t>(i)]) continue;  // its link is lost at this SYNC
+      bool delay = false;
+      for (const CanReplyDelay& r : config_.reply_delays) delay = delay || (r.drive == d.drive && r.sync == round);
+      if (delay && delayed_n_ < static_cast<int>(delayed_.size())) {
+        if (delayed_n_ == 0) {
+          double delay_s = 0.0;
+          for (const CanReplyDelay& r : config_.reply_delays) {
+            if (r.drive == d.drive && r.sync == round) delay_s = r.delay_s;
+          }
+          release_ns_ = t + static_cast<std::int64_t>(delay_s * 1e9);
+        }
+        delayed_[static_cast<std::size_t>(delayed_n_++)] = d;
+        ++counters_.delayed_frames;
+        continue;
+      }
       queue(i, d.frame);
     }
   }
@@ -799,7 +849,13 @@ bool CanDriveServer::serve(const std::atomic<bool>& stop) {
       which[np++] = i;
     }
     if (np == 0 && finished()) return true;
-    const std::int64_t wait = held ? 0 : std::clamp<std::int64_t>(next_heartbeat_ns_ - now, 0, 10'000'000);
+    if (delayed_n_ > 0 && now >= release_ns_) {
+      releaseDelayed();
+      flushAll();
+    }
+    std::int64_t until = next_heartbeat_ns_;
+    if (delayed_n_ > 0) until = std::min(until, release_ns_);
+    const std::int64_t wait = held ? 0 : std::clamp<std::int64_t>(until - now, 0, 10'000'000);
     const timespec ts{0, static_cast<long>(wait)};
     if (::ppoll(pfd.data(), np, &ts, nullptr) < 0) {
       if (errno == EINTR) continue;
@@ -853,7 +909,21 @@ void Cia402LoopbackBus::start(hal::BusFeedback& first) {
   got2_.fill(false);
   bus_off_ = false;
   event_count_ = 0;
-  receive(side_.currentFrames(frames_));
+  // The master's set-up SYNC (hal::SocketCanBus::start): the drives' first TPDOs answer it, and
+  // it steps the plant once, as the drive server does; no RPDO yet (the power-on values).
+  hal::CycleStatus status = hal::CycleStatus::kOk;
+  const int n = side_.sync(drives_, frames_, status);
+  if (status != hal::CycleStatus::kBusError) receive(n);
+  std::string missing;
+  for (int j = 0; j < hal::kMaxDrives; ++j) {
+    if (!got1_[static_cast<std::size_t>(j)] || !got2_[static_cast<std::size_t>(j)]) {
+      missing += (missing.empty() ? "drive " : ", drive ") + std::to_string(j) + " (joint " + std::to_string(j + 1) + ")";
+    }
+  }
+  if (!missing.empty()) {
+    // As the master over CAN: a drive that does not answer the set-up SYNC is a set-up error.
+    throw std::runtime_error("cia402 loopback: no answer (TPDO1 and TPDO2) to the set-up SYNC from " + missing);
+  }
   for (auto& d : published_.drive) {
     d.sequence = 1;
     d.sample_age_s = 0.0;

@@ -63,6 +63,8 @@ void SimulatedDrives::reset(const fw::JointVec& q_rad, const fw::JointVec& qd_ra
   brake_request_cycles_.fill(0);
   enabled_.fill(false);
   bus_off_ = false;
+  bus_off_raised_ = false;
+  event_count_ = 0;
   believed_torque_Nm_.fill(0.0);
   rng_.seed(options_.noise_seed);
   unit_normal_.reset();
@@ -185,7 +187,16 @@ hal::CycleStatus SimulatedDrives::cycle(const hal::BusCommands& commands,
   if (plant_clock_ != nullptr) plant_step_ns_ = plant_clock_->now_ns() - plant_start_ns;
   ++cycle_;
   sample(feedback);
-  if (bus_off_) return hal::CycleStatus::kBusError;
+  if (bus_off_) {
+    if (!bus_off_raised_) {
+      // Raised in the cycle that found it (cycle_ counts cycle() calls, as the masters do).
+      bus_off_raised_ = true;
+      for (int j = 0; j < fw::kNumJoints && event_count_ < fw::kNumJoints; ++j) {
+        events_[static_cast<std::size_t>(event_count_++)] = {fw::FaultCode::kBusOff, j, cycle_};
+      }
+    }
+    return hal::CycleStatus::kPartial;
+  }
   return any_silent ? hal::CycleStatus::kPartial : hal::CycleStatus::kOk;
 }
 
@@ -232,6 +243,14 @@ void SimulatedDrives::sample(hal::BusFeedback& feedback) noexcept {
   feedback.drive = published_;
   feedback.cycle = cycle_;
   feedback.time_s = static_cast<double>(cycle_) * options_.period_s;
+}
+
+int SimulatedDrives::takeEvents(fw::FaultEvent* out, int capacity) noexcept {
+  const int n = std::min(capacity, event_count_);
+  for (int i = 0; i < n; ++i) out[i] = events_[static_cast<std::size_t>(i)];
+  for (int i = n; i < event_count_; ++i) events_[static_cast<std::size_t>(i - n)] = events_[static_cast<std::size_t>(i)];
+  event_count_ -= n;
+  return n;
 }
 
 }  // namespace tdvdc::sim

@@ -3,9 +3,10 @@
 # drives` (lockstep, as check_run_over_vcan.sh), captured by candump; `tdvdc decode --config RUNFILE
 # --csv` of the capture must agree with the run's telemetry CSV (docs/hil.md, docs/protocol.md
 # "Reading a capture"). Frame k of the capture is matched to telemetry row k like this:
-#   RPDO1s before SYNC k        carry row k's command      (ControlLoop::write of cycle k sends them)
-#   TPDO1/TPDO2 after SYNC k-1  are row k's measurement    (cycle k reads what write k-1 returned;
-#                                                           row 0: the TPDOs sent on entering operational)
+#   SYNC 0                      start()'s set-up SYNC (no RPDO before it)
+#   RPDO1s before SYNC k+1      carry row k's command      (ControlLoop::write of cycle k sends them)
+#   TPDO1/TPDO2 after SYNC k    are row k's measurement    (cycle k reads what write k-1 returned;
+#                                                           row 0: the answers to the set-up SYNC)
 # Checked, per joint j and row k:
 #   q_j      == TPDO1 position_rad, exactly (the same double: both are DriveScale::positionRad of the
 #               same counts, printed in shortest round-trip form by the same CSV writer);
@@ -18,7 +19,8 @@
 #               330, 150, 56, 56, 56 N.m) are inside the codec's clamps (350 and 60 N.m).
 #   qd is not compared: the firmware filters the velocity (ControlCycle::estimate), so qd is not a
 #   decoded value.
-# Also: SYNCs = cycles, 6 RPDO1 per SYNC, 6 TPDO1 + 6 TPDO2 per SYNC plus the start's; the enable
+# Also: SYNCs = cycles + 1 (the set-up SYNC), 6 RPDO1 per cycle's SYNC, 6 TPDO1 + 6 TPDO2 per SYNC
+# (the drives send synchronous TPDOs only after a SYNC, none before the set-up one); the enable
 # handshake shutdown -> switch on -> enable operation on every drive at cycles 0-2; NMT reset,
 # start and the master's stop; heartbeats both ways; no frame refused, no bad line; past cycle
 # 20001, joint 5's EMCY and fault statusword at the row where the telemetry's first fault is
@@ -102,18 +104,19 @@ FILENAME == ARGV[1] {  # the telemetry
     if (kind == "unknown" && $col[f, "id"] == "7FF") { marker++; next }
     fail("line " $col[f, "line"] ": " $col[f, "frame"] " not decoded: " st); next
   }
-  if (kind == "sync") { s++; next }                   # s: SYNCs so far; the next RPDOs are row s
+  if (kind == "sync") { s++; next }                   # s: SYNCs so far; the next RPDOs are row s-1
   if (kind == "nmt") { nmt = nmt " " $col[f, "nmt_command"]; next }
   if (kind == "heartbeat") {  # operational ones: the periodic heartbeats (and the first after NMT start)
     if ($col[f, "nmt_state"] == "operational") { if ($col[f, "note"] == "master") hbm++; else hbd++ }
     next
   }
   if (kind == "emcy") {
-    if (emcy_row == "") { emcy_row = s; emcy_joint = j; emcy_code = $col[f, "emcy_code"] }
+    if (emcy_row == "") { emcy_row = s - 1; emcy_joint = j; emcy_code = $col[f, "emcy_code"] }
     next
   }
   if (kind == "rpdo1") {
-    r = s; nr++
+    if (s == 0) { fail("line " $col[f, "line"] ": an RPDO1 before the set-up SYNC"); next }
+    r = s - 1; nr++
     cw = $col[f, "command"]; p = $col[f, "target_torque_permille"]; tn = $col[f, "target_torque_Nm"]
     if (r < 3) hs[j] = hs[j] " " cw
     if (!((r, j) in tc)) { if (r < rows) fail("no telemetry command for row " r); next }
@@ -131,7 +134,8 @@ FILENAME == ARGV[1] {  # the telemetry
     next
   }
   if (kind == "tpdo1" || kind == "tpdo2") {
-    r = s  # answers to SYNC s-1 (s = 0: the start) are row s
+    if (s == 0) { fail("line " $col[f, "line"] ": a " kind " before the set-up SYNC (a synchronous TPDO answers a SYNC)"); next }
+    r = s - 1  # answers to SYNC s-1 (SYNC 0: the set-up one) are row s-1
     if (kind == "tpdo1") {
       n1++; state[j] = $col[f, "state"]
       if (state[j] == "fault" && !((j) in fault_row)) fault_row[j] = r
@@ -146,9 +150,9 @@ FILENAME == ARGV[1] {  # the telemetry
 }
 END {
   if (rows != n) fail("telemetry rows " rows ", expected " n)
-  if (s != n) fail(s " SYNCs, expected " n)
+  if (s != n + 1) fail(s " SYNCs, expected " n + 1 " (the set-up SYNC and one per cycle)")
   if (nr != 6 * n) fail(nr " RPDO1, expected " 6 * n)
-  if (n1 != 6 * (n + 1) || n2 != 6 * (n + 1)) fail(n1 " TPDO1 and " n2 " TPDO2, expected " 6 * (n + 1) " each")
+  if (n1 != 6 * s || n2 != 6 * s) fail(n1 " TPDO1 and " n2 " TPDO2, expected " 6 * s " each (6 per SYNC)")
   if (qeq != 6 * n || teq != 6 * n) fail(qeq " positions and " teq " torques equal to the telemetry, expected " 6 * n " each")
   for (j = 1; j <= 6; j++) if (hs[j] != " shutdown switch_on enable_operation") fail("joint " j " handshake:" hs[j])
   if (nmt != " reset_communication start stop") fail("NMT commands:" nmt)
@@ -157,7 +161,7 @@ END {
   if (n > 20001) {
     if (emcy_joint != 5 || first_fault_joint != 5 || first_fault != 513 || emcy_row != first_fault_row || fault_row[5] != first_fault_row)
       fail("joint 5 fault: EMCY " emcy_code " of joint " emcy_joint " at row " emcy_row ", fault statusword at row " fault_row[5] ", telemetry first fault " first_fault " joint " first_fault_joint " at row " first_fault_row)
-    else printf "joint 5: EMCY %s and statusword fault in the answers to SYNC %d, the telemetry'\''s first fault (0x201, joint 5) at row %d\n", emcy_code, emcy_row - 1, first_fault_row
+    else printf "joint 5: EMCY %s and statusword fault in the answers to SYNC %d (cycle %d'\''s), the telemetry'\''s first fault (0x201, joint 5) at row %d\n", emcy_code, emcy_row, emcy_row - 1, first_fault_row
   } else if (emcy_row != "" || first_fault_row != "") fail("a fault before cycle 20001: EMCY row " emcy_row ", telemetry " first_fault_row)
   printf "checked %d rows: %d positions and %d measured torques identical to the telemetry; %d commanded torques within lsb/2 (max |diff| per joint:", rows, qeq, teq, torque_checked
   for (j = 1; j <= 6; j++) printf " %.4g", maxd[j]

@@ -98,7 +98,10 @@ TEST_F(CanLockstep, MasterAndDriveServerMatchTheInProcessCodecCycleByCycle) {
   // (a) the CAN pair: the server thread on vcan0, the master here.
   sim::SimulatedDrives drives_a(model, simOptions());
   drives_a.setInitialState(test::loadedPose(), fw::JointVec::Zero());
-  sim::CanDriveServer server(drives_a, sim::CanDriveServerConfig{"vcan0", false, dcfg, 0.1});
+  // With the SYNC counter (0x1019 = 240) on both sides: the server checks it has no gap.
+  sim::CanDriveServerConfig scfg{"vcan0", false, dcfg, 0.1};
+  scfg.sync_overflow = 240;
+  sim::CanDriveServer server(drives_a, scfg);
   std::atomic<bool> stop{false};
   bool served = false;
   std::thread th([&] { served = server.serve(stop); });
@@ -110,7 +113,9 @@ TEST_F(CanLockstep, MasterAndDriveServerMatchTheInProcessCodecCycleByCycle) {
       if (t.joinable()) t.join();
     }
   } join{stop, th};
-  hal::SocketCanBus bus(masterConfig(dcfg));
+  hal::SocketCanConfig mcfg = masterConfig(dcfg);
+  mcfg.sync_overflow = 240;
+  hal::SocketCanBus bus(mcfg);
   // (b) in process, the same drive side and codec round trip.
   sim::SimulatedDrives drives_b(model, simOptions());
   drives_b.setInitialState(test::loadedPose(), fw::JointVec::Zero());
@@ -172,11 +177,17 @@ TEST_F(CanLockstep, MasterAndDriveServerMatchTheInProcessCodecCycleByCycle) {
     EXPECT_EQ(server.driveSide().state(static_cast<int>(j)), PowerState::kOperationEnabled);
     EXPECT_EQ(fa.drive[j].sequence, static_cast<std::uint32_t>(kCycles + 1));
   }
-  // Hop k: statusword of cycle k shows the state; the drive sides step once per SYNC.
+  // Hop k: statusword of cycle k shows the state; the drive sides step once per SYNC: start()'s
+  // set-up SYNC and one per cycle, on both paths.
   EXPECT_EQ(enabled_at, 2);
-  EXPECT_EQ(server.counters().syncs, static_cast<std::uint64_t>(kCycles));
-  EXPECT_EQ(server.driveSide().syncs(), static_cast<std::uint64_t>(kCycles));
-  EXPECT_EQ(drives_a.cycleCount(), static_cast<std::uint64_t>(kCycles));
+  EXPECT_EQ(server.counters().syncs, static_cast<std::uint64_t>(kCycles + 1));
+  EXPECT_EQ(server.driveSide().syncs(), static_cast<std::uint64_t>(kCycles + 1));
+  EXPECT_EQ(loop.driveSide().syncs(), static_cast<std::uint64_t>(kCycles + 1));
+  EXPECT_EQ(drives_a.cycleCount(), static_cast<std::uint64_t>(kCycles + 1));
+  EXPECT_EQ(drives_b.cycleCount(), static_cast<std::uint64_t>(kCycles + 1));
+  // The counter: 1 with the set-up SYNC, then +1 per cycle, wrapping after 240; no gap.
+  EXPECT_EQ(server.counters().sync_counter_errors, 0u);
+  EXPECT_EQ(server.counters().last_sync_counter, static_cast<std::uint8_t>((kCycles + 1 - 1) % 240 + 1));
   // The two plants are in the same state, to the bit.
   for (int j = 0; j < 6; ++j) {
     EXPECT_EQ(drives_a.plant().position()[j], drives_b.plant().position()[j]) << "joint " << j + 1;
@@ -185,6 +196,7 @@ TEST_F(CanLockstep, MasterAndDriveServerMatchTheInProcessCodecCycleByCycle) {
   const hal::SocketCanCounters& c = bus.counters(0);
   EXPECT_EQ(c.tx_dropped, 0u);
   EXPECT_EQ(c.rx_late, 0u);
+  EXPECT_EQ(c.late_replies, 0u);
   EXPECT_EQ(c.bad_frames, 0u);
   EXPECT_EQ(c.error_frames, 0u);
   EXPECT_EQ(c.unexpected_bootups, 0u);
@@ -236,6 +248,36 @@ TEST_F(CanLockstep, StartNamesTheDrivesThatNeverBootWithinTheBootTimeout) {
   }
 }
 
+TEST_F(CanLockstep, StartNamesADriveThatDoesNotAnswerTheSetUpSync) {
+  // Real drives send synchronous TPDOs only after a SYNC: start()'s first feedback is the answer
+  // to its set-up SYNC, waited for reply_timeout_s. Drive 2's answer is held 5 s here.
+  const sim::Cia402DriveConfig dcfg = driveConfig();
+  sim::SimOptions o = sim::SimOptions::ideal();
+  o.transport_delay_cycles = 1;
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  sim::CanDriveServerConfig scfg{"vcan0", false, dcfg, 0.1};
+  scfg.reply_delays = {sim::CanReplyDelay{2, 0, 5.0}};
+  sim::CanDriveServer server(drives, scfg);
+  std::atomic<bool> stop{false};
+  std::thread th([&] { (void)server.serve(stop); });
+  hal::SocketCanConfig cfg = masterConfig(dcfg);
+  cfg.reply_timeout_s = 0.2;
+  try {
+    hal::SocketCanBus bus(cfg);
+    hal::BusFeedback fb;
+    bus.start(fb);
+    ADD_FAILURE() << "start() without drive 2's answer to the set-up SYNC";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("set-up SYNC"), std::string::npos) << m;
+    EXPECT_NE(m.find("node 3 on vcan0"), std::string::npos) << m;
+    EXPECT_EQ(m.find("node 1 on vcan0"), std::string::npos) << m;
+  }
+  stop = true;
+  th.join();
+  EXPECT_EQ(server.counters().syncs, 1u) << "the set-up SYNC only";
+}
+
 TEST_F(CanLockstep, AnInjectedBusOffErrorFrameRaisesBusOffAndASilentDriveGivesPartial) {
   const fw::RobotModel model = test::cb3Model();
   const sim::Cia402DriveConfig dcfg = driveConfig();
@@ -244,7 +286,7 @@ TEST_F(CanLockstep, AnInjectedBusOffErrorFrameRaisesBusOffAndASilentDriveGivesPa
   sim::FaultSpec silent;
   silent.joint = 3;
   silent.kind = sim::FaultKind::kDriveSilent;
-  silent.at_cycle = 5;
+  silent.at_cycle = 6;  // plant cycle 6 = the master's cycle 5 (plant cycle 0: the set-up SYNC)
   o.faults = {silent};
   sim::SimulatedDrives drives(model, o);
   sim::CanDriveServer server(drives, sim::CanDriveServerConfig{"vcan0", false, dcfg, 0.1});

@@ -242,6 +242,8 @@ struct RigOptions {
   // whole guest stalls for up to ~0.3 s (docs/socketcan.md), and the drives' heartbeats with it.
   double heartbeat_timeout_s = 2.0;
   double reply_timeout_s = 0.5;    // generous: UML (docs/hil.md); a late reply is kPartial, not a hang
+  int sync_overflow = 0;           // the SYNC counter (0x1019) on the master and the server(s)
+  std::vector<sim::CanReplyDelay> reply_delays{};  // the vcan0 server's
 };
 
 struct TakenEvent {
@@ -261,6 +263,8 @@ class Rig {
       auto d = std::make_unique<sim::SimulatedDrives>(model_, simOptions());
       d->setInitialState(test::loadedPose(), fw::JointVec::Zero());
       sim::CanDriveServerConfig sc{s == 0 ? "vcan0" : "vcan1", false, dcfg, s == 0 ? 0.1 : o.heartbeat_vcan1_s};
+      sc.sync_overflow = static_cast<std::uint8_t>(o.sync_overflow);
+      if (s == 0) sc.reply_delays = o.reply_delays;
       servers_.push_back(std::make_unique<sim::CanDriveServer>(*d, sc));
       drives_.push_back(std::move(d));
     }
@@ -277,6 +281,7 @@ class Rig {
       c.drives[j].scaling = dcfg.scaling[j];
     }
     c.reply_timeout_s = o.reply_timeout_s;
+    c.sync_overflow = o.sync_overflow;
     c.heartbeat_timeout_s = o.heartbeat_timeout_s;
     c.boot_timeout_s = 5.0;
     bus_ = std::make_unique<hal::SocketCanBus>(c);
@@ -340,6 +345,7 @@ class Rig {
   }
 
   hal::SocketCanBus& bus() { return *bus_; }
+  const sim::CanDriveServer& server(int i) const { return *servers_[static_cast<std::size_t>(i)]; }
   const hal::BusFeedback& feedback() const { return fb_; }
   int cycles() const { return k_; }
   std::uint64_t statusCount(hal::CycleStatus s) const { return statuses_[static_cast<std::size_t>(s)]; }
@@ -763,6 +769,48 @@ TEST_F(SocketCanFaults, AFloodAtFullRateNeverCorruptsTheFeedback) {
               static_cast<unsigned long long>(c.conflicting_tpdos), static_cast<unsigned long long>(c.rx_late),
               static_cast<unsigned long long>(rig.held[2]), static_cast<unsigned long long>(c.rx_overflows),
               static_cast<unsigned long long>(held_others));
+}
+
+// A late reply (docs/socketcan.md, "Late replies"): drive 3's answers to one SYNC held past the
+// reply timeout, (a) until just before its answers to the next SYNC (as a TPDO that lost
+// arbitration to that SYNC: both sets then arrive in the next cycle's wait), (b) 0.7 s, arriving
+// while the master is between cycles, before it sends the next SYNC. Each: that cycle is kPartial
+// with drive 3's sample held, the late set is counted (late_replies) and never published, the
+// next cycle's sample is the drive's answer to its own SYNC (the reference's), no twin, no event.
+TEST_F(SocketCanFaults, ALateReplyIsCountedAndNeverTakenAsTheNextCyclesAnswer) {
+  RigOptions o;
+  o.sync_overflow = 240;
+  o.reply_delays = {sim::CanReplyDelay{2, 11, 30.0}, sim::CanReplyDelay{2, 23, 0.7}};  // rounds 11, 23: cycles 10, 22
+  Rig rig(o);
+  rig.steps(10);
+  EXPECT_EQ(rig.step(), hal::CycleStatus::kPartial) << "cycle 10: drive 3's reply held";
+  EXPECT_EQ(rig.held[2], 1u);
+  EXPECT_EQ(rig.step(), hal::CycleStatus::kOk) << "cycle 11: both sets of drive 3, the second published";
+  EXPECT_EQ(rig.bus().driveCounters(2).late_replies, 1u);
+  EXPECT_EQ(rig.bus().counters(0).rx_late, 0u) << "(a) came after the next SYNC";
+  rig.steps(10);
+  EXPECT_EQ(rig.step(), hal::CycleStatus::kPartial) << "cycle 22: drive 3's reply held 0.7 s";
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // it arrives before the next SYNC
+  EXPECT_EQ(rig.step(), hal::CycleStatus::kOk) << "cycle 23";
+  rig.steps(5);
+  const hal::SocketCanCounters& c = rig.bus().counters(0);
+  const hal::SocketCanDriveCounters& d = rig.bus().driveCounters(2);
+  EXPECT_EQ(d.late_replies, 2u);
+  EXPECT_EQ(c.late_replies, 2u);
+  EXPECT_EQ(d.rx_late, 2u) << "(b): its TPDO1 and TPDO2, read before the next SYNC";
+  EXPECT_EQ(c.duplicate_tpdos + c.conflicting_tpdos + c.withheld_samples, 0u) << "a late reply is not a twin";
+  EXPECT_EQ(rig.statusCount(hal::CycleStatus::kPartial), 2u);
+  EXPECT_EQ(rig.statusCount(hal::CycleStatus::kOk), static_cast<std::uint64_t>(rig.cycles() - 2));
+  EXPECT_EQ(rig.held[2], 2u);
+  EXPECT_EQ(rig.totalCorrupted(), 0u) << "a late set published as the next cycle's sample";
+  EXPECT_TRUE(rig.events.empty()) << describe(rig.events);
+  EXPECT_EQ(rig.server(0).counters().delayed_frames, 4u);
+  EXPECT_EQ(rig.server(0).counters().sync_counter_errors, 0u);
+  for (std::size_t j : {0u, 1u, 3u, 4u, 5u}) EXPECT_EQ(rig.held[j], 0u) << "drive " << j + 1;
+  std::printf("[ faults ] late replies of drive 3: %llu (%llu frames read before the next SYNC); %d cycles, "
+              "%llu fresh and %llu held samples of drive 3, 0 corrupted\n",
+              static_cast<unsigned long long>(d.late_replies), static_cast<unsigned long long>(d.rx_late), rig.cycles(),
+              static_cast<unsigned long long>(rig.fresh[2]), static_cast<unsigned long long>(rig.held[2]));
 }
 
 }  // namespace

@@ -4,7 +4,7 @@
 // drive exchange, the lockstep and the counters: docs/socketcan.md.
 //
 // start() is set-up (opens the sockets, NMT reset and start, waits for each drive's boot-up and
-// heartbeat and its first feedback; throws std::runtime_error naming the interface / drive and
+// heartbeat, then sends a set-up SYNC and waits for each drive's answer to it, the first feedback; throws std::runtime_error naming the interface / drive and
 // what failed). cycle() is the real-time path: noexcept, no allocation, no exception, only
 // send / recv / ppoll system calls (and clock_gettime, a vDSO call), problems reported as data:
 // counters, states and the fault events it finds itself (takeEvents: error-passive, bus-off, link
@@ -62,6 +62,12 @@ struct SocketCanConfig {
   // counted, and its sample withheld, but not raised.
   int node_conflict_syncs = 3;
   int node_conflict_window_syncs = 100;
+  // The drives' 0x1019 (CiA 301 synchronous counter overflow value): 0, SYNC without data (080#,
+  // the default, as the bus budget counts it); 2..240, SYNC with the counter 1..sync_overflow
+  // (080#01, ..., then 1 again), starting at 1 with start()'s set-up SYNC. The drives check it
+  // (a gap is a lost SYNC); the TPDOs do not carry it: which SYNC a TPDO answers the master knows
+  // from the order (docs/socketcan.md, "Late replies").
+  int sync_overflow = 0;
 
   SocketCanConfig();
 };
@@ -95,6 +101,9 @@ struct SocketCanCounters {
   std::uint64_t wrong_dlc = 0;        // of bad_frames: DecodeStatus::kWrongDlc (or a short read)
   std::uint64_t out_of_range = 0;     // of bad_frames: kOutOfRange, or a statusword in no state
   std::uint64_t rx_late = 0;          // a TPDO of the previous SYNC, none accepted for it (after the wait)
+  // Late replies: SYNCs whose TPDOs came only after their wait (read before the next SYNC, or in
+  // the next wait as the first of two sets from a drive that owed them); never published.
+  std::uint64_t late_replies = 0;
   std::uint64_t duplicate_tpdos = 0;  // a second TPDO of one object for one SYNC, same bytes: ignored
   std::uint64_t conflicting_tpdos = 0;  // ... different bytes: evidence of a node-ID conflict
   std::uint64_t withheld_samples = 0; // drive samples not published: both differing TPDOs in one wait
@@ -115,6 +124,7 @@ struct SocketCanCounters {
 // Per drive (node), the same meaning as the interface counters of the same name.
 struct SocketCanDriveCounters {
   std::uint64_t rx_late = 0;
+  std::uint64_t late_replies = 0;
   std::uint64_t duplicate_tpdos = 0;
   std::uint64_t conflicting_tpdos = 0;
   std::uint64_t withheld_samples = 0;
@@ -235,7 +245,7 @@ class SocketCanBus final : public DriveBus {
   void restartConsumers(int i) noexcept;
   // Set-up helpers (throw).
   void sendOrThrow(int i, const cia402::CanFrame& frame, const char* what);
-  void waitFor(const char* what, bool (SocketCanBus::*done)(int) const);
+  void waitFor(const char* what, bool (SocketCanBus::*done)(int) const, double timeout_s);
   [[nodiscard]] bool bootedUp(int j) const { return booted_[static_cast<std::size_t>(j)]; }
   [[nodiscard]] bool operational(int j) const {
     return hb_state_[static_cast<std::size_t>(j)] == cia402::NmtState::kOperational;
@@ -244,6 +254,10 @@ class SocketCanBus final : public DriveBus {
   [[nodiscard]] std::string driveName(int j) const;
   // Drive j's answered SYNC into published_ (sequence + 1, the sample's age).
   void publish(int j, std::int64_t realtime_now_ns) noexcept;
+  // A late reply of drive j to SYNC `sync` (counted once per SYNC).
+  void lateReply(int j, std::uint64_t sync) noexcept;
+  // The next SYNC frame (with the counter when sync_overflow != 0).
+  void encodeNextSync(cia402::CanFrame& f) noexcept;
 
   SocketCanConfig config_;
   std::vector<cia402::DriveScale> scale_;
@@ -268,6 +282,13 @@ class SocketCanBus final : public DriveBus {
   std::array<DriveFeedback, kMaxDrives> staged_{};
   std::array<std::int64_t, kMaxDrives> staged_stamp_ns_{};
   std::array<bool, kMaxDrives> withheld_{};
+  // Lockstep: drive j's TPDO1 / TPDO2 of the previous SYNC did not come in its wait (the drive
+  // was expected to answer). Its first frame of that object in this cycle may be that late reply:
+  // the wait then wants a second one, and only at the timeout takes a single one as this SYNC's.
+  std::array<bool, kMaxDrives> owed1_{};
+  std::array<bool, kMaxDrives> owed2_{};
+  std::array<bool, kMaxDrives> expected_{};  // this SYNC's answer was waited for
+  std::array<std::uint64_t, kMaxDrives> last_late_sync_{};
   std::array<bool, kMaxDrives> booted_{};
   std::array<cia402::NmtState, kMaxDrives> hb_state_{};
   std::array<std::int64_t, kMaxDrives> hb_ns_{};
@@ -285,6 +306,7 @@ class SocketCanBus final : public DriveBus {
   std::array<fw::FaultEvent, kMaxPendingEvents> events_{};
   int event_head_ = 0;
   int event_count_ = 0;
+  std::uint8_t sync_counter_ = 0;  // the counter of the last SYNC sent (0: none yet)
   std::uint64_t sync_ = 0;  // this cycle's SYNC (stats_.cycles + 1 during cycle()); 0: start()'s feedback
   std::int64_t heartbeat_timeout_ns_ = 0;
   std::int64_t last_master_hb_ns_ = 0;

@@ -86,15 +86,16 @@ class Cia402DriveSide {
   void latchRpdo(int drive, const hal::cia402::Rpdo1& rpdo) noexcept { rpdo_[static_cast<std::size_t>(drive)] = rpdo; }
   // Drive j with `node` on interface `interface`, -1 if none.
   [[nodiscard]] int driveOf(int interface, std::uint8_t node) const noexcept;
-  // TPDO1 + TPDO2 of drive j (of every drive: -1) for the current sample (entering operational).
-  // Returns the count.
-  int currentFrames(Frames& out, int drive = -1) const noexcept;
   // A SYNC: each drive's state machine from its latched controlword; torque, brake, fault reset
   // into hal::BusCommands (enable only in operation enabled); ONE SimulatedDrives::cycle; then per
   // drive that produced a new sample: EMCY (on a change of its error code), TPDO1, TPDO2; in
   // bus-time mode without the frames that miss their window. Returns the frame count; `status`
-  // the simulated drives' CycleStatus.
+  // the simulated drives' CycleStatus, kBusError while the simulated bus is off. Synchronous
+  // TPDOs (transmission type 1) exist only as answers to a SYNC: the first one after reset() or
+  // armSetupSync() is the master's set-up SYNC (answered without a bus-time window).
   int sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus& status) noexcept;
+  // The next SYNC is a set-up SYNC (the nodes entered operational again).
+  void armSetupSync() noexcept { setup_sync_ = true; }
 
   // Bus-level faults (the drive server's). The node reset: switch on disabled, the RPDO forgotten
   // (controlword 0, the brake output at its reset value: engaged) until a new one is latched.
@@ -129,7 +130,9 @@ class Cia402DriveSide {
   std::array<int, hal::kMaxDrives> link_lost_syncs_{};  // -1: link up; else SYNCs since it was lost
   hal::BusCommands commands_{};
   hal::BusFeedback sample_{};
-  std::uint64_t syncs_ = 0;
+  std::uint64_t syncs_ = 0;      // every SYNC (= plant steps), the set-up SYNC included
+  std::uint64_t bus_syncs_ = 0;  // the cyclic ones: bus time's SYNC index
+  bool setup_sync_ = true;
   // Bus time: per interface, the master's frames of one cycle [s], when the wire is free [s
   // since SYNC 0], the frame time per payload length [s]; late frames per drive.
   std::array<double, kMaxBusInterfaces> master_time_s_{};
@@ -142,6 +145,16 @@ class Cia402DriveSide {
 struct CanDriveInterface {
   std::string name = "vcan0";
   bool fd = false;  // CAN_RAW_FD_FRAMES on the socket (frames stay classic)
+};
+
+// Test hook: drive `drive`'s answers (EMCY, TPDO1, TPDO2) to SYNC round `sync` (0: the master's
+// set-up SYNC, k + 1: cycle k's) are held for delay_s, or until just before its answers to the
+// next SYNC, whichever comes first: a node's frames keep their order, so a late answer is one
+// that lost arbitration (a SYNC wins it over every TPDO) or a slow drive. docs/socketcan.md.
+struct CanReplyDelay {
+  int drive = 0;
+  std::uint64_t sync = 0;
+  double delay_s = 0.0;
 };
 
 struct CanDriveServerConfig {
@@ -160,6 +173,11 @@ struct CanDriveServerConfig {
   // Several interfaces, by index (Cia402DriveConfig::interface); one socket each, an interface
   // without a drive is not opened. Empty: {interface, fd}.
   std::vector<CanDriveInterface> interfaces{};
+  // The drives' 0x1019 (synchronous counter overflow value): 0, SYNC without data (the default,
+  // as hal::SocketCanConfig::sync_overflow); 2..240, each SYNC carries the counter 1..value.
+  // Either way a SYNC that does not fit is counted (sync_counter_errors) and served.
+  std::uint8_t sync_overflow = 0;
+  std::vector<CanReplyDelay> reply_delays{};
 };
 
 struct CanDriveServerCounters {
@@ -180,6 +198,11 @@ struct CanDriveServerCounters {
   std::uint64_t link_errors = 0;
   int link_errno = 0;
   std::uint64_t links_lost = 0;   // an interface found down (ENETDOWN ...) that we did not set down
+  // SYNCs whose counter did not follow (a gap: a lost SYNC), had none though 0x1019 != 0, or had
+  // one though 0x1019 = 0; the counter of the last SYNC served (0: none).
+  std::uint64_t sync_counter_errors = 0;
+  std::uint8_t last_sync_counter = 0;
+  std::uint64_t delayed_frames = 0;  // answers held by reply_delays
 };
 
 class CanDriveServer {
@@ -217,6 +240,7 @@ class CanDriveServer {
     bool alive = false;      // opened and its link up
     bool set_down = false;   // we set it down (link_down): set it up again at the end
     bool sync_pending = false;
+    std::uint8_t last_sync_counter = 0;  // 0: none since NMT start (the next is 1)
     // Frames read after this round's SYNC, handled once the round is done.
     std::array<hal::cia402::CanFrame, kBatch> held{};
     int held_n = 0;
@@ -236,6 +260,8 @@ class CanDriveServer {
   void handleNmt(int interface, const hal::cia402::CanFrame& frame) noexcept;
   // The plant step once every live interface with an operational node has its SYNC.
   [[nodiscard]] bool roundComplete() const noexcept;
+  void checkSyncCounter(Port& p, const hal::cia402::Sync& s) noexcept;
+  void releaseDelayed() noexcept;
   void syncRound() noexcept;
   void applyBusFaults(std::int64_t cycle) noexcept;
   void setLinkDown(int interface) noexcept;
@@ -264,10 +290,15 @@ class CanDriveServer {
   std::int64_t next_heartbeat_ns_ = 0;
   std::int64_t last_sync_ns_ = 0;
   fw::TimingStats sync_interval_{};
+  // Answers held by reply_delays (one round's), and when they go out.
+  Cia402DriveSide::Frames delayed_{};
+  int delayed_n_ = 0;
+  std::int64_t release_ns_ = 0;
 };
 
 // "codec: cia402" in one process: SimulatedDrives behind the master's DriveCommander and an
-// encode / decode round trip of every frame, with the same freshness rules as hal::SocketCanBus
+// encode / decode round trip of every frame (start() answers the master's set-up SYNC: one plant
+// step, as over CAN; std::runtime_error naming a drive that does not answer it), with the same freshness rules as hal::SocketCanBus
 // (sequence advances for drives that sent TPDO1 and TPDO2; sample_age_s 0 for a fresh sample),
 // and the same answer to a bus-off: where the master reads the drive server's error frame, the
 // simulated drives' kBusError here raises bus_off (0x106) on every joint once per outage

@@ -49,7 +49,13 @@ class SimulatedDrives final : public hal::DriveBus {
   [[nodiscard]] int commandLatencyCycles() const noexcept override { return options_.transport_delay_cycles; }
   // Duration of the last cycle()'s plant integration on the plant-step clock [ns]; 0 when not timed.
   [[nodiscard]] std::int64_t simulationStep_ns() const noexcept override { return plant_step_ns_; }
+  // A simulated bus-off (fault kind bus_off) is kPartial, every drive silent, and bus_off (0x106)
+  // on every joint once per outage (takeEvents), as the CAN master and the in-process codec bus
+  // read it: the same code on every path (docs/socketcan.md, "Faults the master finds").
   hal::CycleStatus cycle(const hal::BusCommands& commands, hal::BusFeedback& feedback) noexcept override;
+  int takeEvents(fw::FaultEvent* out, int capacity) noexcept override;
+  // The simulated bus is off (fault kind bus_off active): the drive side sends the error frame.
+  [[nodiscard]] bool busOff() const noexcept { return bus_off_; }
 
   [[nodiscard]] const MujocoPlant& plant() const noexcept { return *plant_; }
   [[nodiscard]] const std::array<DriveTruth, fw::kNumJoints>& truth() const noexcept { return truth_; }
@@ -86,6 +92,9 @@ class SimulatedDrives final : public hal::DriveBus {
   std::array<bool, fw::kNumJoints> prev_fault_reset_{};
   std::array<bool, fw::kNumJoints> enabled_{};
   bool bus_off_ = false;
+  bool bus_off_raised_ = false;  // this outage's bus_off events queued
+  std::array<fw::FaultEvent, fw::kNumJoints> events_{};
+  int event_count_ = 0;
   std::array<int, fw::kNumJoints> brake_request_cycles_{};
   int brake_delay_cycles_ = 0;
   std::array<double, fw::kNumJoints> believed_torque_Nm_{};
