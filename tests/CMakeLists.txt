@@ -77,8 +77,9 @@ tdvdc_test(test_executive test_executive.cpp)
 target_link_libraries(test_executive PRIVATE hal tdvdc_alloc_counter Threads::Threads)
 tdvdc_test(test_fault_handling test_fault_handling.cpp)
 target_link_libraries(test_fault_handling PRIVATE tdvdc_app)
-# Long system runs (minutes in release, ~30 min under the sanitizers): label "long".
-set(TDVDC_TEST_PROPERTIES LABELS long)
+# Long system runs (minutes in release, ~30 min under the sanitizers): label "long". The 1 h soak
+# takes ~4 min on two idle cores and much longer on a loaded machine: an hour's timeout.
+set(TDVDC_TEST_PROPERTIES LABELS long TIMEOUT 3600)
 tdvdc_test(test_long_runs test_long_runs.cpp)
 unset(TDVDC_TEST_PROPERTIES)
 target_link_libraries(test_long_runs PRIVATE tdvdc_app)

@@ -143,7 +143,7 @@ bool writeFaultMatrixPlot(const std::string& scenario_name, const std::vector<Fa
          "circled: wrong isolation'\n"
       << "set logscale cb\nset cbrange [1:1000]\nset cblabel 'latency [cycles]'\n"
       << "set palette defined (0 '#1a9850', 1 '#fee08b', 2 '#fc8d59', 3 '#d73027')\n"
-      << "set yrange [0.5:6.5]\nset ytics 1\nset ylabel 'joint'\nunset key\n"
+      << "set yrange [0.5:6.5]\nset ytics 1\nset ylabel 'joint'\nunset key\nset bmargin 4\n"
       << "set xrange [-0.5:" << static_cast<double>(kinds.size()) * group - 1.5 << "]\n";
     std::string xtics;
     for (std::size_t k = 0; k < kinds.size(); ++k) {

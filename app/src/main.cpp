@@ -188,6 +188,7 @@ int run(const std::vector<std::string>& args) {
     so.out_dir = opt.get("--out", "");
     so.hours = opt.getDouble("--hours", 10.0, 1e-6, 1000.0);
     so.segment_s = opt.getDouble("--segment-s", 0.0, 0.0, 3600.0);
+    so.progress = true;
     return tdvdc::app::runSoakCommand(tdvdc::config::loadScenario(opt.get("--scenario", "")), so);
   }
   if (command == "tune") {

@@ -1,6 +1,7 @@
 #include "soak.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -105,6 +106,8 @@ SoakResult runSoak(const config::Scenario& base, const SoakOptions& o) {
   std::vector<Outcome> out(static_cast<std::size_t>(r.segments));
   const auto wall0 = std::chrono::steady_clock::now();
   const std::clock_t cpu0 = std::clock();
+  std::atomic<int> done{0}, detected{0};
+  const int every = std::max(1, r.segments / 20);
   parallelFor(out.size(), [&](std::size_t i) {
     Outcome& u = out[i];
     u.g = soakSegment(o, static_cast<int>(i));
@@ -117,6 +120,12 @@ SoakResult runSoak(const config::Scenario& base, const SoakOptions& o) {
       if (!u.m.finite) u.error = "diverged at " + std::to_string(u.m.diverged_at_s) + " s";
     } catch (const std::exception& e) {
       u.error = e.what();
+    }
+    if (u.m.detected_at_s >= 0.0) ++detected;
+    const int n = ++done;
+    if (o.progress && (n % every == 0 || n == r.segments)) {
+      std::fprintf(stderr, "soak: %d of %d segments, %d false detections, %.0f s wall\n", n, r.segments, detected.load(),
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
     }
   });
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

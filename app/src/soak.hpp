@@ -19,6 +19,7 @@ struct SoakOptions {
   double segment_s = 0.0;    // one segment's simulated time; 0: the scenario's duration_s
   std::uint64_t seed = 1;    // segment i's noise seed and payload follow from (seed, i)
   double max_payload_kg = 3.0;  // each segment's payload mass is uniform in [0, max]
+  bool progress = false;        // a line on stderr every 5 % of the segments
 };
 
 // What segment i runs with (deterministic in (seed, i), so a segment can be rerun alone).
