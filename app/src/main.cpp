@@ -285,7 +285,12 @@ Command addSoak(CLI::App& top) {
       ->type_name("S")
       ->check(app::numberIn(0.0, 3600.0));
   c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
-  return {c, [o, file] { return app::runSoakCommand(warnTdeMargin(config::loadScenario(*file)), *o); }};
+  auto quiet = std::make_shared<bool>(false);
+  c->add_flag("--quiet", *quiet, "no progress lines on stderr (one every 5 % of the segments otherwise)");
+  return {c, [o, file, quiet] {
+            o->progress = !*quiet;
+            return app::runSoakCommand(warnTdeMargin(config::loadScenario(*file)), *o);
+          }};
 }
 
 Command addCheckConfig(CLI::App& top) {
