@@ -314,6 +314,7 @@ Command addRobustness(CLI::App& top) {
   c->add_option("--family", *file, "the family file, e.g. docs/scenarios/robustness_family.yaml")->type_name("FILE")->required();
   c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
   addQuiet(c, *quiet);
+  c->add_flag("--json", o->json, "print robustness.json's document on stdout instead of the table (notes go to stderr)");
   return {c, [o, file, quiet] {
             const app::RobustnessFamily f = app::loadFamily(*file);
             o->progress = app::Progress::wanted(*quiet);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -62,6 +63,15 @@ void applyPathVariant(const std::string& v, fw::TaskPath& path) {
       w.v_W_m_s /= 0.75;
     }
   }
+}
+
+// printf to `f`, nothing when it is null (the table with --json).
+__attribute__((format(printf, 2, 3))) void emit(FILE* f, const char* format, ...) {
+  if (f == nullptr) return;
+  va_list args;
+  va_start(args, format);
+  std::vfprintf(f, format, args);
+  va_end(args);
 }
 
 std::string shortNumber(double v) {
@@ -261,22 +271,24 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
+  FILE* const table = options.json ? nullptr : stdout;  // with json: the document alone on stdout
+  FILE* const notes = options.json ? stderr : stdout;
   // The table: per member, each controller's post-fault Cartesian RMSe [mm] and max active-joint
   // error after t_c [mrad]; '!' marks not finite, '*' a clamped command.
-  std::printf("%-44s", "member");
-  for (const std::string& c : family.controllers) std::printf(" %18s", c.c_str());
-  std::printf("\n%-44s", "");
-  for (std::size_t c = 0; c < nc; ++c) std::printf(" %18s", "pf mm / mrad");
-  std::printf("\n");
+  emit(table, "%-44s", "member");
+  for (const std::string& c : family.controllers) emit(table, " %18s", c.c_str());
+  emit(table, "\n%-44s", "");
+  for (std::size_t c = 0; c < nc; ++c) emit(table, " %18s", "pf mm / mrad");
+  emit(table, "\n");
   Json jm = Json::array();
   int failures_total = 0;
   for (std::size_t k = 0; k < members.size(); ++k) {
-    std::printf("%-44s", members[k].name.c_str());
+    emit(table, "%-44s", members[k].name.c_str());
     Json jc = Json::object();
     for (std::size_t c = 0; c < nc; ++c) {
       const std::size_t i = k * nc + c;
       if (!errors[i].empty()) {
-        std::printf(" %18s", "error");
+        emit(table, " %18s", "error");
         jc[family.controllers[c]] = {{"error", errors[i]}};
         ++failures_total;
         continue;
@@ -285,17 +297,17 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
       char cell[64];
       std::snprintf(cell, sizeof cell, "%s%.4g / %.3g%s", m.finite ? "" : "!", 1e3 * m.post_fault_cart_rmse_m,
                     1e3 * m.max_active_err_after_tc_rad, m.within_torque_limits ? "" : "*");
-      std::printf(" %18s", cell);
+      emit(table, " %18s", cell);
       jc[family.controllers[c]] = metricsJson(m);
     }
-    std::printf("\n");
+    emit(table, "\n");
     jm.push_back({{"name", members[k].name}, {"seed", members[k].seed}, {"drawn", members[k].summary},
                   {"period_s", members[k].scenario.firmware.period_s}, {"controllers", jc}});
   }
 
   // Summary per controller: worst, median, failures (not finite, or an error).
   Json js = Json::object();
-  std::printf("\n%-10s %14s %14s %14s %14s %9s %9s %12s\n", "controller", "pf RMSe med", "pf RMSe worst", "err>tc med",
+  emit(table, "\n%-10s %14s %14s %14s %14s %9s %9s %12s\n", "controller", "pf RMSe med", "pf RMSe worst", "err>tc med",
               "err>tc worst", "finite", "in limits", "best of all");
   for (std::size_t c = 0; c < nc; ++c) {
     std::vector<double> pf, err;
@@ -325,7 +337,7 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
     };
     const auto worst = [](const std::vector<double>& v) -> double { return v.empty() ? std::nan("") : *std::max_element(v.begin(), v.end()); };
     const std::size_t total = members.size();
-    std::printf("%-10s %11.4g mm %11.4g mm %9.3g mrad %9.3g mrad %5zu/%zu %5zu/%zu %8d/%zu\n", family.controllers[c].c_str(),
+    emit(table, "%-10s %11.4g mm %11.4g mm %9.3g mrad %9.3g mrad %5zu/%zu %5zu/%zu %8d/%zu\n", family.controllers[c].c_str(),
                 1e3 * median(pf), 1e3 * worst(pf), 1e3 * median(err), 1e3 * worst(err), total - not_finite - errs, total,
                 total - clamped - errs, total, best, total);
     js[family.controllers[c]] = {
@@ -335,12 +347,13 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
         {"best_post_fault_rmse", best},
     };
   }
-  std::printf("%zu members x %zu controllers in %.1f s wall\n", members.size(), nc, wall_s);
+  emit(notes, "%zu members x %zu controllers in %.1f s wall\n", members.size(), nc, wall_s);
   const Json j = {{"family", family.name}, {"source", family.source_path}, {"seed", family.seed},
                   {"members", jm}, {"summary", js}, {"wall_s", wall_s}};
   std::filesystem::create_directories(options.out_dir);
   writeJsonFile(j, options.out_dir + "/robustness.json");
-  std::printf("wrote %s/robustness.json\n", options.out_dir.c_str());
+  if (options.json) std::fputs(jsonText(j).c_str(), stdout);
+  emit(notes, "wrote %s/robustness.json\n", options.out_dir.c_str());
   return failures_total == 0 ? 0 : 1;
 }
 

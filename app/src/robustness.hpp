@@ -57,6 +57,7 @@ std::vector<FamilyMember> drawMembers(const RobustnessFamily& family);
 struct RobustnessOptions {
   std::string out_dir;
   bool progress = false;  // a progress line on stderr (Progress::wanted)
+  bool json = false;      // robustness.json's document on stdout instead of the table (notes on stderr)
 };
 
 // Runs the family; prints the table, writes DIR/robustness.json. Returns 0, or 1 if a controller
