@@ -24,6 +24,7 @@ run_outputs() {  # BIN TREE OUT CYCLES
   out=$(cd "$out" && pwd)
   local pids=()
   for f in "$tree"/docs/scenarios/*.yaml; do
+    case $f in *_family.yaml) continue ;; esac  # a robustness family, not a scenario
     local n
     n=$(basename "$f" .yaml)
     ("$bin" scenario "$f" --out "$out/scenario/$n" --no-plots > "$out/scenario_$n.txt" 2>&1 ||

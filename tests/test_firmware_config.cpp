@@ -19,6 +19,8 @@ TEST(FirmwareConfig, EveryShippedScenarioLoadsAndAssemblesWithoutTheSimulator) {
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(kDataDir + "/scenarios")) {
     if (e.path().extension() != ".yaml") continue;
+    // Robustness families live beside the scenarios (docs/scenario_format.md "Robustness family").
+    if (e.path().filename().string().ends_with("_family.yaml")) continue;
     SCOPED_TRACE(e.path().string());
     const fw::FirmwareConfig c = config::loadFirmwareConfig(e.path().string());
     EXPECT_GT(c.period_s, 0.0);
