@@ -31,7 +31,7 @@ expect 0 'Usage: tdvdc \[OPTIONS\] \[SUBCOMMAND\]' "$tdvdc" --help
 expect 0 'Usage: tdvdc \[OPTIONS\] \[SUBCOMMAND\]' "$tdvdc" help
 expect 0 '--duration S +simulated seconds, 0\.\.3600 \(default 4\)' "$tdvdc" help demo
 expect 0 '^tdvdc [0-9]+\.[0-9]+\.[0-9]+ \(git [^)]+\)$' "$tdvdc" --version
-for c in demo scenario fault-matrix tune mjcf faults log2csv run drives budget decode csvdiff; do
+for c in demo scenario fault-matrix soak robustness tune check-config mjcf faults log2csv run drives budget decode csvdiff; do
   expect 0 "Usage: tdvdc $c " "$tdvdc" "$c" --help
 done
 # The fault-matrix is a finished study: its help never calls it work in progress.
