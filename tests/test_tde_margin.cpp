@@ -11,6 +11,7 @@
 #include "tdvdc/firmware/control_model.hpp"
 #include "tdvdc/firmware/tde_margin.hpp"
 #include "tdvdc/firmware/trajectory.hpp"
+#include "firmware_loop.hpp"
 #include "tde_margin_check.hpp"
 #include "test_support.hpp"
 
@@ -27,11 +28,7 @@ std::vector<fw::JointVec> somePoses() {
 
 std::vector<fw::JointVec> scenarioPathPoses(const config::Scenario& s) {
   const fw::ControlModel model(s.firmware.nominal_model, 1.0);
-  fw::CartesianTaskParams params = s.firmware.task;
-  params.period_s = s.firmware.period_s;
-  const fw::CartesianTask task(model, fw::makePath(s.experiment.path), s.experiment.path.flange_orientation_W,
-                               s.experiment.path.ik_branch_guess_rad, params);
-  return fw::pathPoses(task, s.experiment.duration_s, 0.01);
+  return fw::pathPoses(app::scenarioTask(s, model), s.experiment.duration_s, 0.01);
 }
 
 TEST(TdeMargin, AnExactModelGivesOneMinusTheDistanceOfGammaFromOne) {

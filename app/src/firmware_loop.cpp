@@ -7,15 +7,17 @@
 
 namespace tdvdc::app {
 
-fw::JointVec simulatedStartPosition(const config::Scenario& s, fw::ControllerKind controller) {
-  // As fw::FirmwareAssembly builds its task (assembly.cpp): the controllers' model, the path, the
-  // task parameters at the firmware's period.
-  const fw::ControlModel model(s.firmware.nominal_model, fw::modelGamma(s.firmware, controller));
-  const fw::CubicPath path = fw::makePath(s.experiment.path);
+fw::CartesianTask scenarioTask(const config::Scenario& s, const fw::ControlModel& model) {
+  // As fw::FirmwareAssembly builds its task (assembly.cpp).
   fw::CartesianTaskParams params = s.firmware.task;
   params.period_s = s.firmware.period_s;
-  const fw::CartesianTask task(model, path, s.experiment.path.flange_orientation_W, s.experiment.path.ik_branch_guess_rad, params);
-  return task.startJoints() + s.experiment.initial_offset_rad;
+  return fw::CartesianTask(model, fw::makePath(s.experiment.path), s.experiment.path.flange_orientation_W,
+                           s.experiment.path.ik_branch_guess_rad, params);
+}
+
+fw::JointVec simulatedStartPosition(const config::Scenario& s, fw::ControllerKind controller) {
+  const fw::ControlModel model(s.firmware.nominal_model, fw::modelGamma(s.firmware, controller));
+  return scenarioTask(s, model).startJoints() + s.experiment.initial_offset_rad;
 }
 
 std::unique_ptr<sim::SimulatedDrives> makeSimulatedDrives(const config::Scenario& s, fw::ControllerKind controller, bool cia402) {

@@ -18,6 +18,8 @@
 #include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
 #include "tdvdc/firmware/assembly.hpp"
+#include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/control_model.hpp"
 #include "tdvdc/firmware/executive.hpp"
 #include "tdvdc/hal/control_loop.hpp"
 #include "tdvdc/hal/drive_bus.hpp"
@@ -65,6 +67,11 @@ class FirmwareLoop {
   std::unique_ptr<fw::FirmwareAssembly> firmware_;
   std::unique_ptr<hal::ControlLoop> loop_;
 };
+
+// The scenario's Cartesian task as fw::FirmwareAssembly builds it (the path, the task parameters at
+// the firmware's period) on `model`, which must outlive it. Throws as CartesianTask does
+// (PathOutOfReach for a path the IK cannot solve).
+fw::CartesianTask scenarioTask(const config::Scenario& s, const fw::ControlModel& model);
 
 // The simulated arm's initial joint positions: the path's first IK solution (the firmware's
 // CartesianTask start, computed the same way) plus the experiment's initial offset.

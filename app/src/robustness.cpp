@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "config/yaml_checked.hpp"
+#include "firmware_loop.hpp"
 #include "json_out.hpp"
 #include "parallel_for.hpp"
 #include "progress.hpp"
@@ -238,10 +239,7 @@ std::vector<FamilyMember> drawMembers(const RobustnessFamily& f) {
     try {
       sim::validate(s.simOptions());
       const fw::ControlModel model(s.firmware.nominal_model, 1.0);
-      fw::CartesianTaskParams params = s.firmware.task;
-      params.period_s = s.firmware.period_s;
-      const fw::CartesianTask task(model, fw::makePath(s.experiment.path), s.experiment.path.flange_orientation_W,
-                                   s.experiment.path.ik_branch_guess_rad, params);
+      (void)scenarioTask(s, model);  // throws for a path the IK cannot solve
     } catch (const std::invalid_argument& e) {
       throw config::ConfigError(f.source_path + ": member " + m.name + " (" + m.summary + "): " + e.what() +
                                 "; allowed: members whose path the IK solves (change `paths` or the base)");

@@ -2,8 +2,7 @@
 
 #include <cstdio>
 
-#include "tdvdc/firmware/cartesian_task.hpp"
-#include "tdvdc/firmware/control_model.hpp"
+#include "firmware_loop.hpp"
 
 namespace tdvdc::app {
 
@@ -13,11 +12,7 @@ TdeMarginCheck checkTdeMargin(const config::Scenario& s) {
   c.applies = true;
   const double gamma = s.firmware.controllers.td_vdc->gamma;
   const fw::ControlModel model(s.firmware.nominal_model, 1.0);
-  fw::CartesianTaskParams params = s.firmware.task;
-  params.period_s = s.firmware.period_s;
-  const fw::CartesianTask task(model, fw::makePath(s.experiment.path), s.experiment.path.flange_orientation_W,
-                               s.experiment.path.ik_branch_guess_rad, params);
-  const std::vector<fw::JointVec> poses = fw::pathPoses(task, s.experiment.duration_s, 0.05);
+  const std::vector<fw::JointVec> poses = fw::pathPoses(scenarioTask(s, model), s.experiment.duration_s, 0.05);
   fw::InertiaErrorBox box;
   box.link_mass_rel = box.com_rel = box.rotor_inertia_rel = kMarginBoxRel;
   c.box = fw::tdeMarginInBox(s.firmware.nominal_model, gamma, poses, box, 24, 1);
