@@ -243,6 +243,45 @@ TEST(FaultMonitor, InconsistentThresholdsAreRefused) {
   p = {};
   p.torque_residual_abs_Nm[2] = -1;
   EXPECT_THAT(refusal(p), HasSubstr("torque_residual_abs_Nm = -1"));
+  p = {};
+  p.torque_resolution_Nm[0] = -0.01;
+  EXPECT_THAT(refusal(p), HasSubstr("torque_resolution_Nm = -0.01"));
+  p = {};
+  p.probe_ratio_margin = 0.6;  // above 1 - probe_min_ratio: the response test could never be judged
+  EXPECT_THAT(refusal(p), HasSubstr("probe_ratio_margin = 0.6"));
+  p = {};
+  p.probe_noise_sigmas = 0.5;
+  EXPECT_THAT(refusal(p), HasSubstr("probe_noise_sigmas = 0.5"));
+}
+
+// b's bound is abs + one torque step + rel |command|: a residual of one step (command and reading
+// each rounded by half a step) is healthy, a residual just beyond the bound confirms after N cycles.
+TEST(FaultMonitor, TorqueResidualBoundIncludesTheTorqueStep) {
+  fw::MonitorParams p;
+  p.torque_resolution_Nm = fw::JointVec::Constant(0.05);
+  const double bound_Nm = p.torque_residual_abs_Nm[1] + 0.05 + p.torque_residual_rel * 2.0;  // at 2 N m commanded
+  auto confirmedAfter = [&](double residual_Nm) {
+    fw::FaultMonitor m(p);
+    fw::MonitorInput in;
+    fw::MonitorOutput out;
+    in.tau_cmd_Nm = fw::JointVec::Constant(2.0);
+    for (int k = 0; k < 20; ++k) {
+      for (auto& d : in.drive) {
+        d.torque_valid = true;
+        d.torque_Nm = 2.0;
+        d.sequence = static_cast<std::uint32_t>(k + 1);
+      }
+      in.drive[1].torque_Nm = 2.0 - residual_Nm;
+      m.update(in, out);
+      for (int e = 0; e < out.count; ++e) {
+        if (out.events[static_cast<std::size_t>(e)].code == fw::FaultCode::kTorqueTrackingResidual) return k;
+      }
+    }
+    return -1;
+  };
+  EXPECT_EQ(confirmedAfter(bound_Nm - 0.01), -1);
+  // Cycle 0 has no command to answer (and is the enable wait's one sample); N = 3 from cycle 1.
+  EXPECT_EQ(confirmedAfter(bound_Nm + 0.01), 3);
 }
 
 }  // namespace

@@ -91,7 +91,8 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
                   "effectiveness_cycles", "warmup_cycles", "probe_amplitude_Nm", "probe_response_test",
                   "probe_window_cycles", "probe_first_harmonic", "probe_learn_time_s", "probe_min_ratio",
                   "probe_max_boost", "encoder_plausibility", "frozen_cycles", "frozen_confirm_cycles",
-                  "frozen_min_ref_speed_rad_s", "jump_margin_rad", "encoder_resolution_rad"});
+                  "frozen_min_ref_speed_rad_s", "jump_margin_rad", "encoder_resolution_rad", "torque_resolution_Nm",
+                  "probe_ratio_margin", "probe_boost_margin", "probe_noise_sigmas", "probe_noise_time_s"});
   const auto any = NumberRange::finite();
   if (auto f = optionalKey(m, "drive_reported")) p.drive_reported = readBool(*f);
   if (auto f = optionalKey(m, "enable_timeout_cycles")) p.enable_timeout_cycles = readInt(*f, -1000000, 100000000);
@@ -120,6 +121,11 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
   if (auto f = optionalKey(m, "frozen_min_ref_speed_rad_s")) p.frozen_min_ref_speed_rad_s = readDouble(*f, any);
   if (auto f = optionalKey(m, "jump_margin_rad")) p.jump_margin_rad = readDouble(*f, any);
   if (auto f = optionalKey(m, "encoder_resolution_rad")) p.encoder_resolution_rad = readDouble(*f, any);
+  if (auto f = optionalKey(m, "torque_resolution_Nm")) p.torque_resolution_Nm = readJointVec(*f, NumberRange::nonNegative());
+  if (auto f = optionalKey(m, "probe_ratio_margin")) p.probe_ratio_margin = readDouble(*f, any);
+  if (auto f = optionalKey(m, "probe_boost_margin")) p.probe_boost_margin = readDouble(*f, any);
+  if (auto f = optionalKey(m, "probe_noise_sigmas")) p.probe_noise_sigmas = readDouble(*f, any);
+  if (auto f = optionalKey(m, "probe_noise_time_s")) p.probe_noise_time_s = readDouble(*f, any);
   check(m, [&] { fw::validate(p); });
 }
 

@@ -1,5 +1,6 @@
 #include "firmware_loop.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "tdvdc/firmware/cartesian_task.hpp"
@@ -96,6 +97,14 @@ FirmwareLoop::FirmwareLoop(const config::Scenario& s, const LoopOptions& o) {
   }
   fw::FirmwareConfig config = s.firmware;
   if (o.fault_handling) config.fault_handling = *o.fault_handling;
+  // The torque step the drives round to (detector b's healthy residual): the simulated plant's
+  // quantum, and over CiA 402 one per mille of each drive's rated torque (0x6071 / 0x6077).
+  const bool cia402 = o.bus.backend == config::BusBackend::kSocketCan || o.bus.codec == config::BusCodec::kCia402;
+  for (int j = 0; j < fw::kNumJoints; ++j) {
+    double step_Nm = o.bus.backend == config::BusBackend::kSim ? s.simOptions().torque_quantum_Nm : 0.0;
+    if (cia402) step_Nm = std::max(step_Nm, 1e-6 * static_cast<double>(o.bus.drives[static_cast<std::size_t>(j)].scaling.rated_torque_mNm));
+    config.monitor.torque_resolution_Nm[j] = std::max(config.monitor.torque_resolution_Nm[j], step_Nm);
+  }
   fw::AssemblyOptions ao;
   ao.controller = o.controller;
   ao.horizon_s = o.horizon_s > 0.0 ? o.horizon_s : s.experiment.duration_s;

@@ -35,6 +35,10 @@ void validate(const MonitorParams& p) {
     require(p.torque_residual_abs_Nm[j] >= 0.0, "torque_residual_abs_Nm", p.torque_residual_abs_Nm[j],
             "a torque >= 0 N m per joint");
   }
+  for (int j = 0; j < kNumJoints; ++j) {
+    require(p.torque_resolution_Nm[j] >= 0.0 && p.torque_resolution_Nm[j] < 10.0, "torque_resolution_Nm",
+            p.torque_resolution_Nm[j], "a torque step in [0, 10) N m per joint (0 = ideal)");
+  }
   require(p.torque_residual_rel >= 0.0 && p.torque_residual_rel < 1.0, "torque_residual_rel", p.torque_residual_rel,
           "a fraction in [0, 1)");
   require(p.torque_residual_cycles >= 1, "torque_residual_cycles", p.torque_residual_cycles,
@@ -72,6 +76,12 @@ void validate(const MonitorParams& p) {
   require(p.probe_learn_time_s > 0.0, "probe_learn_time_s", p.probe_learn_time_s, "a time > 0 s");
   require(p.probe_min_ratio > 0.0 && p.probe_min_ratio < 1.0, "probe_min_ratio", p.probe_min_ratio, "a fraction in (0, 1)");
   require(p.probe_max_boost > 1.5, "probe_max_boost", p.probe_max_boost, "a factor > 1.5");
+  require(p.probe_ratio_margin > 0.0 && p.probe_ratio_margin <= 1.0 - p.probe_min_ratio, "probe_ratio_margin",
+          p.probe_ratio_margin, "a fraction in (0, 1 - probe_min_ratio]");
+  require(p.probe_boost_margin > 0.0 && p.probe_boost_margin <= p.probe_max_boost - 1.0, "probe_boost_margin",
+          p.probe_boost_margin, "a fraction in (0, probe_max_boost - 1]");
+  require(p.probe_noise_sigmas >= 1.0, "probe_noise_sigmas", p.probe_noise_sigmas, "a multiple >= 1 of the learned sigma");
+  require(p.probe_noise_time_s > 0.0, "probe_noise_time_s", p.probe_noise_time_s, "a time > 0 s");
   require(p.frozen_min_ref_speed_rad_s > 0.0, "frozen_min_ref_speed_rad_s", p.frozen_min_ref_speed_rad_s,
           "a speed > 0 rad/s");
   require(p.jump_margin_rad > 0.0, "jump_margin_rad", p.jump_margin_rad, "an angle > 0 rad");
@@ -84,6 +94,7 @@ FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
   alpha_effectiveness_ = lowPassGain(params_.effectiveness_filter_hz, params_.period_s);
   static_assert(kMaxProbeWindow == kMaxProbeWindowCycles);
   probe_learn_alpha_ = std::min(1.0, params_.period_s / params_.probe_learn_time_s);
+  probe_noise_alpha_ = std::min(1.0, params_.period_s / params_.probe_noise_time_s);
   // The probe's phases are multiples of 2 pi / N: one table, no trigonometry per cycle.
   for (int i = 0; i < params_.probe_window_cycles; ++i) {
     const double phase = kTwoPi * static_cast<double>(i) / static_cast<double>(params_.probe_window_cycles);
@@ -119,6 +130,9 @@ void FaultMonitor::reset() noexcept {
   g0_known_.fill(false);
   boost0_.fill(0.0);
   probe_count_.fill(0);
+  ratio_var_.fill(0.0);
+  boost_var_.fill(0.0);
+  noise_weight_.fill(0.0);
   unchanged_count_.fill(0);
 }
 
@@ -273,7 +287,10 @@ void FaultMonitor::detectTorqueTracking(int j, const DriveSample& d, bool passiv
     residual_count_[k] = 0;
     return;
   }
-  const bool off = r > params_.torque_residual_abs_Nm[j] + params_.torque_residual_rel * std::abs(c);
+  // Healthy, the residual is the sensor's offset (abs), one torque step (the command and the
+  // measurement each rounded by half a step) and the drive's gain error (rel).
+  const bool off = r > params_.torque_residual_abs_Nm[j] + params_.torque_resolution_Nm[j] +
+                           params_.torque_residual_rel * std::abs(c);
   residual_count_[k] = off ? residual_count_[k] + 1 : 0;
   if (residual_count_[k] >= params_.torque_residual_cycles) raise(FaultCode::kTorqueTrackingResidual, j, out);
 }
@@ -350,15 +367,30 @@ bool FaultMonitor::judgeProbeWindow(int j, MonitorOutput& out) noexcept {
   const double boost_ratio = boost0_[k] > 0.0 ? boost / boost0_[k] : 1.0;
   out.probe_ratio[j] = ratio;
   out.probe_boost[j] = boost_ratio;
-  if ((!params_.probe_response_test[k] || ratio >= params_.probe_min_ratio + 0.1) &&
-      boost_ratio <= params_.probe_max_boost - 0.5) {
-    // Healthy enough to learn from (a failing joint never drags its own reference along).
+  // The thresholds from the learned noise (a bias-corrected EWMA).
+  const bool noise_known = noise_weight_[k] > 0.0;
+  const double sd_ratio = noise_known ? std::sqrt(ratio_var_[k] / noise_weight_[k]) : 0.0;
+  const double sd_boost = noise_known ? std::sqrt(boost_var_[k] / noise_weight_[k]) : 0.0;
+  const double ratio_threshold = 1.0 - std::max(params_.probe_ratio_margin, params_.probe_noise_sigmas * sd_ratio);
+  const double boost_threshold = 1.0 + std::max(params_.probe_boost_margin, params_.probe_noise_sigmas * sd_boost);
+  // Known once it has averaged over probe_noise_time_s of windows (weight 1 - 1/e).
+  const bool learned = noise_weight_[k] >= 0.632;
+  const bool response_usable = learned && params_.probe_response_test[k] && ratio_threshold >= params_.probe_min_ratio;
+  const bool boost_usable = learned && boost_threshold <= params_.probe_max_boost;
+  const bool response_bad = response_usable && ratio < ratio_threshold;
+  const bool bad = response_bad || (boost_usable && boost_ratio > boost_threshold);
+  // Learn from every window until the noise is known, then from those that pass comfortably
+  // (within half the threshold's distance): a failing joint never drags its own reference along.
+  const bool comfortable = (!params_.probe_response_test[k] || ratio >= 1.0 - 0.5 * (1.0 - ratio_threshold)) &&
+                           boost_ratio <= 1.0 + 0.5 * (boost_threshold - 1.0);
+  if (!learned || comfortable) {
     g0_re_[k] += probe_learn_alpha_ * (g_re - g0_re_[k]);
     g0_im_[k] += probe_learn_alpha_ * (g_im - g0_im_[k]);
     boost0_[k] += probe_learn_alpha_ * (boost - boost0_[k]);
+    ratio_var_[k] += probe_noise_alpha_ * ((ratio - 1.0) * (ratio - 1.0) - ratio_var_[k]);
+    boost_var_[k] += probe_noise_alpha_ * ((boost_ratio - 1.0) * (boost_ratio - 1.0) - boost_var_[k]);
+    noise_weight_[k] += probe_noise_alpha_ * (1.0 - noise_weight_[k]);
   }
-  const bool response_bad = params_.probe_response_test[k] && ratio < params_.probe_min_ratio;
-  const bool bad = response_bad || boost_ratio > params_.probe_max_boost;
   probe_count_[k] = bad ? probe_count_[k] + 1 : 0;
   return probe_count_[k] >= params_.effectiveness_cycles;
 }

@@ -75,8 +75,14 @@ struct MonitorParams {
   int enable_timeout_cycles = 2000;
   // b
   bool torque_tracking = true;
-  JointVec torque_residual_abs_Nm = JointVec::Constant(1.0);
+  // abs: the torque measurement's own accuracy (offset) per joint; the bound the residual is
+  // judged against is abs + torque_resolution_Nm + rel |command| (docs/fault_monitor.md).
+  JointVec torque_residual_abs_Nm = JointVec::Constant(0.1);
   double torque_residual_rel = 0.2;
+  // The drives' torque step [N m] per joint (0: ideal): the command and the measurement are each
+  // rounded to it, so a healthy residual reaches one step. The assembly raises it to what the bus
+  // declares (hal::DriveBus::torqueResolutionNm: the plant's quantum, CiA 402's per mille).
+  JointVec torque_resolution_Nm = JointVec::Zero();
   int torque_residual_cycles = 3;
   int torque_feedback_delay_cycles = 0;  // the command a measurement answers was sent this many cycles earlier
   // c
@@ -102,8 +108,20 @@ struct MonitorParams {
   int probe_window_cycles = 160;   // N: the demodulation window
   int probe_first_harmonic = 4;    // joint j's probe makes (first + j) periods per window (250-560 Hz)
   double probe_learn_time_s = 0.02; // time constant of the learned healthy gain g0 (tracks friction regimes)
-  double probe_min_ratio = 0.5;    // flagged below this fraction of g0
-  double probe_max_boost = 2.0;    // or when the command at the probe frequency grows this much
+  // The thresholds follow the tests' learned noise (docs/fault_monitor.md, "Thresholds from the
+  // noise"): the response is flagged below 1 - max(probe_ratio_margin, k sigma_ratio), the boost
+  // above 1 + max(probe_boost_margin, k sigma_boost), k = probe_noise_sigmas, sigma learned from
+  // the healthy windows over probe_noise_time_s. A test whose threshold would pass probe_min_ratio
+  // (a dead joint's response, 0, is then within k sigma of it) or probe_max_boost (a 30 % cap's
+  // 3.3x is no longer clear of it) cannot tell healthy from failed: it is not judged.
+  double probe_min_ratio = 0.5;    // the lowest response threshold
+  double probe_max_boost = 2.0;    // the highest boost threshold
+  double probe_ratio_margin = 0.2;  // the response's systematic variation (friction regimes, path)
+  // The boost's: the heavy joints' boost swings to 1.8x on a healthy path (the path's own
+  // acceleration at the probe frequency), so its floor stays at probe_max_boost.
+  double probe_boost_margin = 1.0;
+  double probe_noise_sigmas = 5.0;  // k
+  double probe_noise_time_s = 0.2;  // the noise's learning time constant
   // e
   bool encoder_plausibility = true;
   // F per joint. Short on the light wrist: with its encoder frozen the TDE sees no acceleration
@@ -203,8 +221,11 @@ class FaultMonitor {
   std::array<bool, kNumJoints> g0_known_{};
   std::array<double, kNumJoints> boost0_{};
   std::array<int, kNumJoints> probe_count_{};
+  std::array<double, kNumJoints> ratio_var_{}, boost_var_{};  // learned noise: EWMA of (x - 1)^2
+  std::array<double, kNumJoints> noise_weight_{};             // 1 - (1 - alpha)^n: the EWMA's bias correction
   std::array<int, kNumJoints> unchanged_count_{};
   double probe_learn_alpha_ = 0.0;
+  double probe_noise_alpha_ = 0.0;
   std::array<double, kMaxProbeWindow> sin_table_{}, cos_table_{};  // sin, cos(2 pi i / N)
   // reported[joint] bit set per code index, so each fault is confirmed once
   std::array<std::uint32_t, kNumJoints> reported_{};
