@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
 
 #include "config/scenario_file.hpp"
 #include "fault_matrix.hpp"
@@ -20,13 +23,22 @@ bool visibleToAtoC(const app::FaultCase& c) {
   return c.kind == "actuator_dead_reported" || c.kind == "drive_silent" || (c.kind == "torque_capped" && c.torque_feedback);
 }
 
-TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
-  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
-  app::FaultMatrixOptions o;
-  const std::vector<app::FaultCase> cases = app::computeFaultMatrix(s, o);
+// Issue 13 item 5's isolation latencies [cycles at 10 kHz]: what a, b or c see; a dead actuator
+// only d can see (silent, with or without torque feedback: the drive's reading shows what it was
+// told); a frozen encoder.
+struct LatencyBounds {
+  long a_to_c = 5;
+  long dead_silent = 50;
+  long encoder_frozen = 20;
+  long other = 200;  // a torque cap without torque feedback (d's probe boost)
+};
+
+// Every case of the matrix: isolated right, reacted right, no false detection, none lost, every
+// stop within UR's envelope, each kind within its latency bound. Prints max and median per kind.
+void expectMatrixMeets(const std::vector<app::FaultCase>& cases, const LatencyBounds& b, bool realistic) {
   const app::FaultMatrixSummary sum = app::summarize(cases);
   EXPECT_EQ(sum.cases, 2 + 2 * 6 * 5 * 3);
-  long worst_ac = 0, worst_de = 0;
+  std::map<std::string, std::vector<long>> latency;  // per kind (+ " tf" with torque feedback)
   for (const app::FaultCase& c : cases) {
     SCOPED_TRACE(std::to_string(c.joint) + " " + c.kind + (c.torque_feedback ? " with" : " without") +
                  " torque feedback at " + std::to_string(c.t_fault_s) + " s");
@@ -35,20 +47,16 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
     EXPECT_FALSE(c.false_detection) << c.fault_code;
     if (c.joint == 0) continue;
     EXPECT_TRUE(c.detected);
-    if (visibleToAtoC(c)) {
-      EXPECT_LE(c.detection_latency_cycles, 10) << c.fault_code;
-      worst_ac = std::max(worst_ac, c.detection_latency_cycles);
-    } else {
-      EXPECT_LE(c.detection_latency_cycles, 200) << c.fault_code;
-      worst_de = std::max(worst_de, c.detection_latency_cycles);
-    }
+    const long bound = visibleToAtoC(c) ? b.a_to_c
+                       : c.kind == "actuator_dead_silent" ? b.dead_silent
+                       : c.kind == "encoder_frozen"       ? b.encoder_frozen
+                                                          : b.other;
+    EXPECT_LE(c.detection_latency_cycles, bound) << c.fault_code;
+    latency[c.kind + (c.kind == "torque_capped" ? (c.torque_feedback ? " (b)" : " (d)") : "")].push_back(c.detection_latency_cycles);
     // Judged on the diagnosis (issue 13): the right joint, a code of the kind's class, and the
     // reaction the class calls for (a sensing fault must not be taken for a dead actuator).
     EXPECT_TRUE(c.isolation_correct) << c.fault_code << " on joint " << c.isolated_joint;
     EXPECT_TRUE(c.reaction_correct) << "expected " << c.reaction_expected << ", took " << c.reaction_taken;
-    if (c.kind == "encoder_frozen") {
-      EXPECT_LE(c.detection_latency_cycles, 20) << "a frozen encoder within 20 cycles";
-    }
     // Every stop, hand-over included, within UR's envelope: at rest within 0.5 s, <= 0.05 rad.
     if (c.stop_drift_rad >= 0.0) {
       EXPECT_EQ(c.outcome, "stopped");
@@ -56,7 +64,7 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
       EXPECT_LE(c.stop_drift_rad, 0.05);
     }
     // A dead wrist actuator on this path: the arm keeps tracking (issue 4: <= 1 mm).
-    if ((c.joint == 5 || c.joint == 6) && c.kind == "actuator_dead_reported") {
+    if (!realistic && (c.joint == 5 || c.joint == 6) && c.kind == "actuator_dead_reported") {
       EXPECT_EQ(c.outcome, "tracking");
       EXPECT_LE(c.post_fault_cart_rmse_m, 1e-3);
     }
@@ -69,9 +77,31 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
   EXPECT_EQ(sum.false_detections, 0);
   EXPECT_EQ(sum.lost, 0);
   std::printf("fault matrix: %d cases, %d/%d isolated correctly (%d wrongly, %d missed), %d false, %d wrong reactions, "
-              "%d lost; worst latency a-c %ld, d-e %ld cycles\n",
+              "%d lost; latency [cycles] per kind:\n",
               sum.cases, sum.isolated_correctly, sum.faults, sum.isolated_wrongly, sum.missed, sum.false_detections,
-              sum.reactions_wrong, sum.lost, worst_ac, worst_de);
+              sum.reactions_wrong, sum.lost);
+  for (auto& [kind, l] : latency) {
+    std::sort(l.begin(), l.end());
+    const double median = l.size() % 2 ? l[l.size() / 2] : 0.5 * (l[l.size() / 2 - 1] + l[l.size() / 2]);
+    std::printf("  %-28s max %4ld  median %6.1f  (%zu cases)\n", kind.c_str(), l.back(), median, l.size());
+  }
+}
+
+TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  expectMatrixMeets(app::computeFaultMatrix(s, app::FaultMatrixOptions{}), LatencyBounds{}, false);
+}
+
+// The same matrix with realistic sensing (quantised noisy encoders, differentiated velocity,
+// torque steps, one period of delay, an unmodelled 2 kg payload): the latency bounds may double.
+TEST(FaultMatrix, RealisticSensingMeetsTheIssueNumbers) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic.yaml");
+  LatencyBounds b;
+  b.a_to_c = 10;
+  b.dead_silent = 100;
+  b.encoder_frozen = 40;
+  b.other = 400;
+  expectMatrixMeets(app::computeFaultMatrix(s, app::FaultMatrixOptions{}), b, true);
 }
 
 TEST(FaultHandling, TenMinutesFaultFreeWithRealisticSensingRaiseNothing) {
