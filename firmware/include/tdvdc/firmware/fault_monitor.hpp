@@ -120,7 +120,9 @@ struct MonitorParams {
   // The boost's: the heavy joints' boost swings to 1.8x on a healthy path (the path's own
   // acceleration at the probe frequency), so its floor stays at probe_max_boost.
   double probe_boost_margin = 1.0;
-  double probe_noise_sigmas = 5.0;  // k
+  // k: the sliding window makes r a slow process whose worst healthy excursion, a wrist that
+  // comes to rest with realistic sensing (4 N m probe: r 0.70), is ~6 sigma of its moving spread.
+  double probe_noise_sigmas = 7.0;
   double probe_noise_time_s = 0.2;  // the noise's learning time constant
   // e
   bool encoder_plausibility = true;
