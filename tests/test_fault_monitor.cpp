@@ -286,3 +286,109 @@ TEST(FaultMonitor, TorqueResidualBoundIncludesTheTorqueStep) {
 
 }  // namespace
 }  // namespace tdvdc
+
+namespace tdvdc {
+namespace {
+
+// d's probe against its friction regimes, on a synthetic joint: the monitor alone, fed a wrist
+// whose velocity is its reference plus gain times the probe torque it was sent a cycle earlier.
+// A healthy wrist coming to rest loses 30 % of its response while its velocity reverses within
+// a probe period (Coulomb friction); a dead one loses all of it.
+struct ProbeRun {
+  long first_event_cycle = -1;
+  fw::FaultCode code = fw::FaultCode::kNone;
+  int events = 0;
+};
+
+// qd_ref: 0.3 rad/s until cycle 20000, down to rest by 20500, at rest after. `healthy_drop`:
+// the response while the reference speed is below 4 probe amplitudes (0.7: a healthy wrist
+// coming to rest; 1: no drop). `dead_at`: the response is 0 from that cycle on (-1: never).
+ProbeRun runProbeOnSyntheticWrist(double healthy_drop, long dead_at, long cycles) {
+  constexpr int kJ = 4;                   // joint 5, the paper's
+  constexpr double kGain = 0.003;         // rad/s per N m at the probe's frequency
+  fw::MonitorParams p;
+  p.actuator_effectiveness = true;
+  p.probe_amplitude_Nm = fw::JointVec::Zero();
+  p.probe_amplitude_Nm[kJ] = 2.0;         // the probe's velocity amplitude: 0.006 rad/s
+  p.torque_tracking = false;
+  fw::FaultMonitor m(p);
+  fw::MonitorInput in;
+  fw::MonitorOutput out;
+  ProbeRun r;
+  double q_rad = 0.0, last_probe_Nm = 0.0;
+  for (long c = 0; c < cycles; ++c) {
+    const double qd_ref = c < 20000 ? 0.3 : c < 20500 ? 0.3 * static_cast<double>(20500 - c) / 500.0 : 0.0;
+    double gain = std::abs(qd_ref) < 4.0 * kGain * p.probe_amplitude_Nm[kJ] ? healthy_drop * kGain : kGain;
+    const bool dead = dead_at >= 0 && c >= dead_at;
+    if (dead) gain = 0.0;
+    // A dead joint sags a little under its load (at rest its encoder would otherwise freeze, and
+    // a frozen reading is blamed on the encoder).
+    const double qd = qd_ref + gain * last_probe_Nm + (dead ? 1e-3 : 0.0);
+    q_rad += qd * p.period_s;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      auto& d = in.drive[static_cast<std::size_t>(j)];
+      d.sequence = static_cast<std::uint32_t>(c + 1);
+      d.position_rad = j == kJ ? q_rad : 0.0;
+      d.velocity_rad_s = j == kJ ? qd : 0.0;
+    }
+    in.qd_ref_rad_s = fw::JointVec::Zero();
+    in.qd_ref_rad_s[kJ] = qd_ref;
+    fw::JointVec probe = fw::JointVec::Zero();
+    m.probeTorques(probe);
+    in.tau_cmd_Nm = probe;
+    m.update(in, out);
+    last_probe_Nm = probe[kJ];
+    for (int e = 0; e < out.count; ++e) {
+      if (r.events++ == 0) {
+        r.first_event_cycle = c;
+        r.code = out.events[static_cast<std::size_t>(e)].code;
+      }
+    }
+  }
+  return r;
+}
+
+TEST(FaultMonitorProbe, AHealthyWristComingToRestRaisesNothing) {
+  // The response drops to 0.7 through the reversal and stays there at rest: below the tight
+  // 0.8, above the 0.5 floor that holds until the rest is steady, and learned by then.
+  const ProbeRun r = runProbeOnSyntheticWrist(0.7, -1, 40000);
+  EXPECT_EQ(r.events, 0) << "first at cycle " << r.first_event_cycle << ": " << fw::faultName(r.code);
+}
+
+TEST(FaultMonitorProbe, TheSameDropWhileSlidingSteadilyIsAFault) {
+  // The tight margin in a steady regime: a 30 % loss while the joint slides is flagged.
+  fw::MonitorParams p;
+  const ProbeRun slid = runProbeOnSyntheticWrist(1.0, -1, 20000);
+  EXPECT_EQ(slid.events, 0);
+  // A dead joint in each regime: sliding (cycle 10000), at rest for long (35000), and while coming
+  // to rest (20300, the 0.5 floor, the reference following the response: slower).
+  const ProbeRun sliding = runProbeOnSyntheticWrist(0.7, 10000, 20000);
+  ASSERT_GE(sliding.first_event_cycle, 10000);
+  EXPECT_EQ(sliding.code, fw::FaultCode::kActuatorIneffective);
+  // The window loses 1/160 per cycle: the tight 0.8 is crossed after 32, plus N = 5 to confirm.
+  EXPECT_LE(sliding.first_event_cycle - 10000, 0.2 * p.probe_window_cycles + p.effectiveness_cycles + 3);
+  const ProbeRun resting = runProbeOnSyntheticWrist(0.7, 35000, 40000);
+  ASSERT_GE(resting.first_event_cycle, 35000);
+  EXPECT_EQ(resting.code, fw::FaultCode::kActuatorIneffective);
+  EXPECT_LE(resting.first_event_cycle - 35000, 0.2 * p.probe_window_cycles + p.effectiveness_cycles + 3);
+  const ProbeRun stopping = runProbeOnSyntheticWrist(0.7, 20300, 40000);
+  ASSERT_GE(stopping.first_event_cycle, 20300);
+  EXPECT_EQ(stopping.code, fw::FaultCode::kActuatorIneffective);
+  EXPECT_LE(stopping.first_event_cycle - 20300, 2 * p.probe_window_cycles);
+  std::printf("dead wrist confirmed after %ld (sliding), %ld (resting), %ld (coming to rest) cycles\n",
+              sliding.first_event_cycle - 10000, resting.first_event_cycle - 35000, stopping.first_event_cycle - 20300);
+}
+
+TEST(FaultMonitorProbe, RegimeFactorOutOfRangeIsRefused) {
+  fw::MonitorParams p;
+  p.probe_regime_factor = 1.0;
+  try {
+    fw::validate(p);
+    ADD_FAILURE() << "probe_regime_factor = 1 accepted";
+  } catch (const std::exception& e) {
+    EXPECT_THAT(e.what(), HasSubstr("probe_regime_factor = 1"));
+  }
+}
+
+}  // namespace
+}  // namespace tdvdc

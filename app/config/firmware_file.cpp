@@ -92,7 +92,8 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
                   "probe_window_cycles", "probe_first_harmonic", "probe_learn_time_s", "probe_min_ratio",
                   "probe_max_boost", "encoder_plausibility", "frozen_cycles", "frozen_confirm_cycles",
                   "frozen_min_ref_speed_rad_s", "jump_margin_rad", "encoder_resolution_rad", "torque_resolution_Nm",
-                  "probe_ratio_margin", "probe_boost_margin", "probe_noise_sigmas", "probe_noise_time_s"});
+                  "probe_ratio_margin", "probe_boost_margin", "probe_noise_sigmas", "probe_noise_time_s",
+                  "probe_regime_factor"});
   const auto any = NumberRange::finite();
   if (auto f = optionalKey(m, "drive_reported")) p.drive_reported = readBool(*f);
   if (auto f = optionalKey(m, "enable_timeout_cycles")) p.enable_timeout_cycles = readInt(*f, -1000000, 100000000);
@@ -126,6 +127,7 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
   if (auto f = optionalKey(m, "probe_boost_margin")) p.probe_boost_margin = readDouble(*f, any);
   if (auto f = optionalKey(m, "probe_noise_sigmas")) p.probe_noise_sigmas = readDouble(*f, any);
   if (auto f = optionalKey(m, "probe_noise_time_s")) p.probe_noise_time_s = readDouble(*f, any);
+  if (auto f = optionalKey(m, "probe_regime_factor")) p.probe_regime_factor = readDouble(*f, any);
   check(m, [&] { fw::validate(p); });
 }
 

@@ -82,6 +82,8 @@ void validate(const MonitorParams& p) {
           p.probe_boost_margin, "a fraction in (0, probe_max_boost - 1]");
   require(p.probe_noise_sigmas >= 1.0, "probe_noise_sigmas", p.probe_noise_sigmas, "a multiple >= 1 of the learned sigma");
   require(p.probe_noise_time_s > 0.0, "probe_noise_time_s", p.probe_noise_time_s, "a time > 0 s");
+  require(p.probe_regime_factor > 1.0 && p.probe_regime_factor <= 100.0, "probe_regime_factor",
+          p.probe_regime_factor, "a factor in (1, 100] on the probe's velocity amplitude");
   require(p.frozen_min_ref_speed_rad_s > 0.0, "frozen_min_ref_speed_rad_s", p.frozen_min_ref_speed_rad_s,
           "a speed > 0 rad/s");
   require(p.jump_margin_rad > 0.0, "jump_margin_rad", p.jump_margin_rad, "an angle > 0 rad");
@@ -95,6 +97,7 @@ FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
   static_assert(kMaxProbeWindow == kMaxProbeWindowCycles);
   probe_learn_alpha_ = std::min(1.0, params_.period_s / params_.probe_learn_time_s);
   probe_noise_alpha_ = std::min(1.0, params_.period_s / params_.probe_noise_time_s);
+  steady_cycles_ = params_.probe_window_cycles + static_cast<int>(std::ceil(2.0 * params_.probe_learn_time_s / params_.period_s));
   // The probe's phases are multiples of 2 pi / N: one table, no trigonometry per cycle.
   for (int i = 0; i < params_.probe_window_cycles; ++i) {
     const double phase = kTwoPi * static_cast<double>(i) / static_cast<double>(params_.probe_window_cycles);
@@ -134,6 +137,8 @@ void FaultMonitor::reset() noexcept {
   boost_var_.fill(0.0);
   noise_weight_.fill(0.0);
   unchanged_count_.fill(0);
+  regime_.fill(0);
+  steady_count_.fill(0);
 }
 
 void FaultMonitor::probeTorques(JointVec& tau_Nm) const noexcept {
@@ -174,7 +179,7 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
     detectDriveReported(j, d, passive, out);
     detectTorqueTracking(j, d, passive, have_command, answered, out);
     const bool probing = params_.actuator_effectiveness && params_.probe_amplitude_Nm[j] > 0.0 && !passive;
-    detectProbe(j, d, in.saturated, probing && have_command, lag, answered, out);
+    detectProbe(j, d, in.qd_ref_rad_s[j], in.saturated, probing && have_command, lag, answered, out);
     detectEncoder(j, d, in.qd_ref_rad_s[j], probing, out);
     if (!have_prev_[k] || d.position_rad != prev_position_[k]) moving_velocity_[k] = d.velocity_rad_s;
     have_prev_[k] = true;
@@ -295,11 +300,20 @@ void FaultMonitor::detectTorqueTracking(int j, const DriveSample& d, bool passiv
   if (residual_count_[k] >= params_.torque_residual_cycles) raise(FaultCode::kTorqueTrackingResidual, j, out);
 }
 
-void FaultMonitor::detectProbe(int j, const DriveSample& d, JointMask saturated, bool judge, int lag,
-                               const JointVec& answered, MonitorOutput& out) noexcept {
+void FaultMonitor::detectProbe(int j, const DriveSample& d, double qd_ref_rad_s, JointMask saturated, bool judge,
+                               int lag, const JointVec& answered, MonitorOutput& out) noexcept {
   // d's probe: demodulate the velocity against the probe phase of the command it answers.
   const auto k = static_cast<std::size_t>(j);
   bool probe_flags = false;
+  // The friction regime against the probe's own velocity amplitude (the learned healthy response).
+  const double probe_speed_rad_s = std::hypot(g0_re_[k], g0_im_[k]) * params_.probe_amplitude_Nm[j];
+  const double speed_rad_s = std::abs(qd_ref_rad_s);
+  const int regime = !g0_known_[k]                                                  ? 0
+                     : speed_rad_s > params_.probe_regime_factor * probe_speed_rad_s ? 1
+                     : speed_rad_s < probe_speed_rad_s / params_.probe_regime_factor ? -1
+                                                                                     : 0;
+  steady_count_[k] = regime != 0 && regime == regime_[k] ? std::min(steady_count_[k] + 1, steady_cycles_) : 0;
+  regime_[k] = regime;
   if (judge) {
     const auto N = static_cast<std::uint64_t>(params_.probe_window_cycles);
     const auto m = static_cast<std::uint64_t>(params_.probe_first_harmonic + j);
@@ -310,7 +324,11 @@ void FaultMonitor::detectProbe(int j, const DriveSample& d, JointMask saturated,
     // The velocity and the torque the drive was commanded (the probe plus whatever the
     // controller adds at that frequency: the TDE boosts its command when the actuator
     // delivers less), each at the probe's frequency, over the window.
-    const std::array<double, 4> p{d.velocity_rad_s * sn, d.velocity_rad_s * cs, answered[j] * sn, answered[j] * cs};
+    // The velocity less its reference: the path's own motion leaks into a window's response
+    // (a joint decelerating at a rad/s^2 by ~a T N / (pi m A)), the tracking error and the
+    // probe's response do not; the noise is the velocity's own.
+    const double dv = d.velocity_rad_s - qd_ref_rad_s;
+    const std::array<double, 4> p{dv * sn, dv * cs, answered[j] * sn, answered[j] * cs};
     for (std::size_t c = 0; c < 4; ++c) {
       probe_sum_[k][c] += p[c] - probe_ring_[k][slot][c];
       probe_ring_[k][slot][c] = p[c];
@@ -371,7 +389,10 @@ bool FaultMonitor::judgeProbeWindow(int j, MonitorOutput& out) noexcept {
   const bool noise_known = noise_weight_[k] > 0.0;
   const double sd_ratio = noise_known ? std::sqrt(ratio_var_[k] / noise_weight_[k]) : 0.0;
   const double sd_boost = noise_known ? std::sqrt(boost_var_[k] / noise_weight_[k]) : 0.0;
-  const double ratio_threshold = 1.0 - std::max(params_.probe_ratio_margin, params_.probe_noise_sigmas * sd_ratio);
+  // The tight margin only in a steady friction regime (probe_regime_factor).
+  const bool steady = steady_count_[k] >= steady_cycles_;
+  const double ratio_margin = steady ? params_.probe_ratio_margin : 1.0 - params_.probe_min_ratio;
+  const double ratio_threshold = 1.0 - std::max(ratio_margin, params_.probe_noise_sigmas * sd_ratio);
   const double boost_threshold = 1.0 + std::max(params_.probe_boost_margin, params_.probe_noise_sigmas * sd_boost);
   // Known once it has averaged over probe_noise_time_s of windows (weight 1 - 1/e).
   const bool learned = noise_weight_[k] >= 0.632;
@@ -381,12 +402,18 @@ bool FaultMonitor::judgeProbeWindow(int j, MonitorOutput& out) noexcept {
   const bool bad = response_bad || (boost_usable && boost_ratio > boost_threshold);
   // Learn from every window until the noise is known, then from those that pass comfortably
   // (within half the threshold's distance): a failing joint never drags its own reference along.
+  // Between regimes the response moves on its own: its reference follows every window whose
+  // response is not flagged. The boost's reference and the noise (a property of the steady regime)
+  // keep the comfortable rule, so a cap's slowly growing boost is never learned away.
   const bool comfortable = (!params_.probe_response_test[k] || ratio >= 1.0 - 0.5 * (1.0 - ratio_threshold)) &&
                            boost_ratio <= 1.0 + 0.5 * (boost_threshold - 1.0);
-  if (!learned || comfortable) {
+  if (!learned || comfortable || (!steady && !response_bad)) {
     g0_re_[k] += probe_learn_alpha_ * (g_re - g0_re_[k]);
     g0_im_[k] += probe_learn_alpha_ * (g_im - g0_im_[k]);
-    boost0_[k] += probe_learn_alpha_ * (boost - boost0_[k]);
+  }
+  if (!learned || comfortable) boost0_[k] += probe_learn_alpha_ * (boost - boost0_[k]);
+  const bool learn_noise = !learned || (steady && comfortable);
+  if (learn_noise) {
     ratio_var_[k] += probe_noise_alpha_ * ((ratio - 1.0) * (ratio - 1.0) - ratio_var_[k]);
     boost_var_[k] += probe_noise_alpha_ * ((boost_ratio - 1.0) * (boost_ratio - 1.0) - boost_var_[k]);
     noise_weight_[k] += probe_noise_alpha_ * (1.0 - noise_weight_[k]);

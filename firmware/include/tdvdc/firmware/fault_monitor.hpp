@@ -124,6 +124,13 @@ struct MonitorParams {
   // comes to rest with realistic sensing (4 N m probe: r 0.70), is ~6 sigma of its moving spread.
   double probe_noise_sigmas = 7.0;
   double probe_noise_time_s = 0.2;  // the noise's learning time constant
+  // The tight response margin holds only in a steady friction regime: the joint slid throughout
+  // (reference speed above this factor times the probe's own velocity amplitude |g0| A) or rested
+  // throughout (below that amplitude over the factor), for a whole window plus two learning times.
+  // In between the velocity reverses within a probe period: Coulomb friction absorbs part of the
+  // probe and a healthy response moves by up to a third. There the floor is probe_min_ratio, and
+  // the reference follows every window that is not flagged (docs/fault_monitor.md, "Regimes").
+  double probe_regime_factor = 2.0;
   // e
   bool encoder_plausibility = true;
   // F per joint. Short on the light wrist: with its encoder frozen the TDE sees no acceleration
@@ -185,8 +192,8 @@ class FaultMonitor {
   void detectTorqueTracking(int j, const DriveSample& d, bool passive, bool have_command, const JointVec& answered,
                             MonitorOutput& out) noexcept;
   // d's probe: demodulates (when `judge`), counts unchanged readings, raises on a flagged window.
-  void detectProbe(int j, const DriveSample& d, JointMask saturated, bool judge, int lag, const JointVec& answered,
-                   MonitorOutput& out) noexcept;
+  void detectProbe(int j, const DriveSample& d, double qd_ref_rad_s, JointMask saturated, bool judge, int lag,
+                   const JointVec& answered, MonitorOutput& out) noexcept;
   // d's probe over one whole unclamped window: ratio and boost, learning, true when confirmed bad.
   bool judgeProbeWindow(int j, MonitorOutput& out) noexcept;
   // e: frozen reading while the joint must move (reference speed or `probing`), and jumps.
@@ -226,6 +233,9 @@ class FaultMonitor {
   std::array<double, kNumJoints> ratio_var_{}, boost_var_{};  // learned noise: EWMA of (x - 1)^2
   std::array<double, kNumJoints> noise_weight_{};             // 1 - (1 - alpha)^n: the EWMA's bias correction
   std::array<int, kNumJoints> unchanged_count_{};
+  std::array<int, kNumJoints> regime_{};        // this cycle's friction regime: +1 sliding, -1 resting, 0 between
+  std::array<int, kNumJoints> steady_count_{};  // cycles in a row in the same (non-zero) regime
+  int steady_cycles_ = 0;                       // the count at which the regime is steady
   double probe_learn_alpha_ = 0.0;
   double probe_noise_alpha_ = 0.0;
   std::array<double, kMaxProbeWindow> sin_table_{}, cos_table_{};  // sin, cos(2 pi i / N)
