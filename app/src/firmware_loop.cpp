@@ -107,6 +107,15 @@ FirmwareLoop::FirmwareLoop(const config::Scenario& s, const LoopOptions& o) {
     if (cia402) step_Nm = std::max(step_Nm, 1e-6 * static_cast<double>(o.bus.drives[static_cast<std::size_t>(j)].scaling.rated_torque_mNm));
     config.monitor.torque_resolution_Nm[j] = std::max(config.monitor.torque_resolution_Nm[j], step_Nm);
   }
+  // The encoder's count (which reading runs are plausible, detectors d and e): the simulated
+  // plant's, and over CiA 402 the coarsest drive's position scaling (0x6064 counts per joint rev).
+  const double two_pi = 2.0 * 3.14159265358979323846;
+  const auto counts = s.simOptions().encoder_counts_per_rev;
+  double count_rad = o.bus.backend == config::BusBackend::kSim && counts > 0 ? two_pi / static_cast<double>(counts) : 0.0;
+  if (cia402) {
+    for (const auto& d : o.bus.drives) count_rad = std::max(count_rad, two_pi / static_cast<double>(d.scaling.counts_per_rev));
+  }
+  config.monitor.encoder_resolution_rad = std::max(config.monitor.encoder_resolution_rad, count_rad);
   fw::AssemblyOptions ao;
   ao.controller = o.controller;
   ao.horizon_s = o.horizon_s > 0.0 ? o.horizon_s : s.experiment.duration_s;

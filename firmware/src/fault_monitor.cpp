@@ -230,9 +230,12 @@ int FaultMonitor::frozenReading(const MonitorInput& in) const noexcept {
   for (int i = 0; i < kNumJoints; ++i) {
     const auto k = static_cast<std::size_t>(i);
     // Should its reading have changed? Its reference, or its speed when its reading last changed
-    // (a joint cannot stop dead in one sample), covers a count within d's window.
-    const double speed = std::max(std::abs(in.qd_ref_rad_s[i]), std::abs(moving_velocity_[k]));
-    const bool should_move = speed > params_.encoder_resolution_rad / (params_.effectiveness_cycles * params_.period_s);
+    // (a joint cannot stop dead in one sample), covers three counts within d's confirmation. A
+    // speed read off a differentiated encoder counts only above its two-counts-per-cycle noise.
+    const double res = params_.encoder_resolution_rad;
+    const double mv = std::abs(moving_velocity_[k]);
+    const double speed = std::max(std::abs(in.qd_ref_rad_s[i]), mv > 2.0 * res / params_.period_s ? mv : 0.0);
+    const bool should_move = speed > 3.0 * res / (params_.effectiveness_cycles * params_.period_s);
     if (inMask(in.passive, i) || !should_move) continue;
     // unchanged_count_ is this joint's run of identical readings up to the last sample (updated
     // after this detector in update()): +1 for the sample of this cycle.
@@ -355,10 +358,15 @@ void FaultMonitor::detectProbe(int j, const DriveSample& d, double qd_ref_rad_s,
   }
   if (have_prev_[k]) unchanged_count_[k] = d.position_rad == prev_position_[k] ? unchanged_count_[k] + 1 : 0;
   if (probe_flags) {
-    // No response: a dead actuator, or an encoder that stopped reporting the motion.
-    raise(params_.encoder_plausibility && unchanged_count_[k] >= params_.frozen_confirm_cycles ? FaultCode::kEncoderFrozen
-                                                                                            : FaultCode::kActuatorIneffective,
-          j, out);
+    // No response: a dead actuator, or an encoder that stopped reporting the motion. A reading
+    // that has not changed since the last sample may be either: wait (the window stays flagged)
+    // until it moves (the actuator) or stays put for frozen_confirm_cycles (the encoder).
+    const bool still = params_.encoder_plausibility && unchanged_count_[k] > 0;
+    if (params_.encoder_plausibility && unchanged_count_[k] >= params_.frozen_confirm_cycles) {
+      raise(FaultCode::kEncoderFrozen, j, out);
+    } else if (!still) {
+      raise(FaultCode::kActuatorIneffective, j, out);
+    }
   }
 }
 
