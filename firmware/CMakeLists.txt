@@ -18,6 +18,7 @@ add_library(firmware
   src/param_check.cpp
   src/executive.cpp
   src/tde_margin.cpp
+  src/state_estimator.cpp
 )
 target_include_directories(firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(firmware PUBLIC Eigen3::Eigen PRIVATE tdvdc_warnings)

@@ -204,3 +204,7 @@ target_link_libraries(test_tde_margin PRIVATE tdvdc_app)
 # The robustness family's loader and draw (docs/scenario_format.md "Robustness family").
 tdvdc_test(test_robustness test_robustness.cpp)
 target_link_libraries(test_robustness PRIVATE tdvdc_app)
+
+# The Kalman state estimator (docs/controller.md "State estimator").
+tdvdc_test(test_state_estimator test_state_estimator.cpp)
+target_link_libraries(test_state_estimator PRIVATE tdvdc_app tdvdc_alloc_counter)

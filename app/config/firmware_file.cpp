@@ -16,7 +16,7 @@ namespace tdvdc::config {
 
 const std::vector<std::string> kFirmwareKeys = {"period_s", "models", "task", "fault_handling", "fault_monitor",
                                                 "reactions", "feasibility", "lambda_per_s", "velocity_filter_hz",
-                                                "controllers", "trajectory"};
+                                                "controllers", "trajectory", "estimator"};
 const std::vector<std::string> kScenarioOnlyKeys = {"name", "description", "duration_s", "plant", "disturbance",
                                                     "initial_offset_rad", "faults"};
 
@@ -206,9 +206,35 @@ void readControllers(const YamlField& c, double lambda, double period, const fw:
   if (out.names().empty()) fail(c, "no controller listed", "at least one of td_vdc, smc_pflc, ctc, pd_g");
 }
 
+// estimator: a kind (`estimator: kalman`) or a map {kind, encoder_counts_per_rev,
+// encoder_noise_counts, jerk_scale}. The encoder keys are needed for kalman here; a scenario
+// takes the simulated plant's when they are left out (parseScenario).
+void readEstimator(const YamlField& f, fw::EstimatorParams& p, bool encoder_optional) {
+  const auto kindAt = [&](const YamlField& k) {
+    const std::string name = readChoice(k, {"lowpass", "kalman"});
+    p.kind = *fw::estimatorFromName(name);
+  };
+  if (f.node.IsScalar()) {
+    kindAt(f);
+  } else {
+    requireKeys(f, {"kind", "encoder_counts_per_rev", "encoder_noise_counts", "jerk_scale"});
+    kindAt(requireKey(f, "kind"));
+    if (auto c = optionalKey(f, "encoder_counts_per_rev")) {
+      p.encoder_counts_per_rev = static_cast<std::uint32_t>(readInt(*c, 1, 1 << 30));
+    }
+    if (auto n = optionalKey(f, "encoder_noise_counts")) p.encoder_noise_counts = readDouble(*n, NumberRange::closed(0.0, 1e6));
+    if (auto j = optionalKey(f, "jerk_scale")) p.jerk_scale = readDouble(*j, NumberRange{0.0, 1e6, true, false});
+  }
+  if (p.kind == fw::EstimatorKind::kKalman && !encoder_optional && p.encoder_counts_per_rev == 0) {
+    fail(f, "got " + writtenValue(f.node) + " without encoder_counts_per_rev",
+         "with kind kalman: encoder_counts_per_rev (1..2^30, the drives' encoder) and encoder_noise_counts (RMS counts)");
+  }
+  if (p.kind == fw::EstimatorKind::kKalman && p.encoder_counts_per_rev > 0) check(f, [&] { fw::validate(p); });
+}
+
 }  // namespace
 
-fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir) {
+fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir, bool encoder_from_plant) {
   fw::FirmwareConfig c;
   c.period_s = readDouble(requireKey(root, "period_s"), NumberRange::closed(1e-5, 1e-2));
   const YamlField models = requireKey(root, "models");
@@ -239,6 +265,7 @@ fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string
   c.lambda_per_s = readDouble(requireKey(root, "lambda_per_s"), NumberRange::positive());
   c.velocity_filter_hz = readDouble(requireKey(root, "velocity_filter_hz"), NumberRange{0.0, 0.5 / c.period_s, false, true});
   readControllers(requireKey(root, "controllers"), c.lambda_per_s, c.period_s, c.nominal_model, c.controllers);
+  if (auto f = optionalKey(root, "estimator")) readEstimator(*f, c.estimator, encoder_from_plant);
   return c;
 }
 

@@ -22,7 +22,9 @@ extern const std::vector<std::string> kScenarioOnlyKeys;
 // Reads the firmware sections of `root` (a scenario file's top-level map; other keys are left to
 // the caller, who checks them). Model paths are relative to base_dir. Throws ConfigError naming
 // the file, line, key, value and what is allowed.
-fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir);
+// encoder_from_plant (a scenario): estimator kalman may leave its encoder keys out, the caller
+// fills them from the simulated plant.
+fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir, bool encoder_from_plant = false);
 
 // The trajectory section (a map with flange_orientation_W, ik_branch_guess_rad, waypoints,
 // repeat), checked against the firmware: every waypoint reachable on one IK branch of the

@@ -109,6 +109,12 @@ std::vector<sim::FaultSpec> readFaults(const YamlField& faults) {
 
 }  // namespace
 
+void Scenario::syncEstimatorEncoder() {
+  if (!estimator_encoder_from_plant) return;
+  firmware.estimator.encoder_counts_per_rev = plant.sim.encoder_counts_per_rev;
+  firmware.estimator.encoder_noise_counts = plant.sim.encoder_noise_counts;
+}
+
 sim::SimOptions Scenario::simOptions() const {
   sim::SimOptions o = plant.sim;
   o.faults = experiment.faults;
@@ -124,7 +130,7 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   s.source_path = source_name;
   s.name = readString(requireKey(root, "name"));
   s.description = readString(requireKey(root, "description"));
-  s.firmware = readFirmwareSections(root, base_dir);
+  s.firmware = readFirmwareSections(root, base_dir, true);
   const double T = s.firmware.period_s;
 
   // The plant: the simulated arm and its drives, at the firmware's period.
@@ -150,6 +156,17 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
     }
   }
   check(plant, [&] { sim::validate(s.simOptions()); });
+  // The Kalman filter is configured for the encoder the drives have: the plant's, unless given.
+  if (auto est = optionalKey(root, "estimator")) {
+    s.estimator_encoder_from_plant = est->node.IsScalar() || !optionalKey(*est, "encoder_counts_per_rev");
+    if (s.estimator_encoder_from_plant && s.firmware.estimator.kind == fw::EstimatorKind::kKalman) {
+      if (o.encoder_counts_per_rev == 0) {
+        fail(*est, "got " + writtenValue(est->node) + " with an ideal plant encoder (plant.encoder_counts_per_rev 0)",
+             "kalman with a quantised encoder (plant.encoder_counts_per_rev > 0, or estimator.encoder_counts_per_rev), or lowpass");
+      }
+      s.syncEstimatorEncoder();
+    }
+  }
   e.initial_offset_rad = readJointVec(requireKey(root, "initial_offset_rad"), NumberRange::closed(-0.5, 0.5));
   e.path = readTaskPath(requireKey(root, "trajectory"), s.firmware);
   return s;

@@ -43,6 +43,10 @@ struct Scenario {
   Experiment experiment;
   // The simulated drives' options: the plant's, with the experiment's faults.
   [[nodiscard]] sim::SimOptions simOptions() const;
+  // estimator kalman without its own encoder keys: configured for the plant's encoder, and kept
+  // so when a caller changes it (the robustness family draws it per member).
+  bool estimator_encoder_from_plant = false;
+  void syncEstimatorEncoder();
 };
 
 // Throws ConfigError naming the file, key, value and what is allowed. Model paths are relative

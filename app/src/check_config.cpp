@@ -376,6 +376,14 @@ void printScenario(Printer& p, const cfg::Scenario& s) {
   p.close();
   p.kv("lambda_per_s", num(f.lambda_per_s));
   p.kv("velocity_filter_hz", num(f.velocity_filter_hz));
+  p.open("estimator");
+  p.kv("kind", fw::estimatorName(f.estimator.kind));
+  if (f.estimator.kind == fw::EstimatorKind::kKalman) {
+    p.kv("encoder_counts_per_rev", num(f.estimator.encoder_counts_per_rev));
+    p.kv("encoder_noise_counts", num(f.estimator.encoder_noise_counts));
+    p.kv("jerk_scale", num(f.estimator.jerk_scale));
+  }
+  p.close();
   printControllers(p, f.controllers);
 }
 

@@ -96,6 +96,7 @@ Json metricsJson(const RunMetrics& m) {
       {"post_fault_cart_rmse_m", jsonNumber(m.post_fault_cart_rmse_m)},
       {"post_fault_cart_max_m", jsonNumber(m.post_fault_cart_max_m)},
       {"max_passive_required_torque_Nm", jsonNumber(m.max_passive_required_torque_Nm)},
+      {"qdd_estimate_rms_rad_s2", m.qdd_estimate_rms_rad_s2 < 0.0 ? Json(nullptr) : jsonNumber(m.qdd_estimate_rms_rad_s2)},
       {"finite", m.finite},
       {"diverged_at_s", m.finite ? Json(nullptr) : jsonNumber(m.diverged_at_s)},
       {"within_torque_limits", m.within_torque_limits},

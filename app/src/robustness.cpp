@@ -201,6 +201,7 @@ std::vector<FamilyMember> drawMembers(const RobustnessFamily& f) {
     o.torque_quantum_Nm = uniform(f.torque_quantum_min_Nm, f.torque_quantum_max_Nm);
     o.transport_delay_cycles = integer(f.delay_min_cycles, f.delay_max_cycles);
     o.noise_seed = m.seed;
+    s.syncEstimatorEncoder();  // a Kalman estimator is configured for the member's encoder
     // Faults: one dead actuator, sometimes a second one 0.5-1.5 s later on another joint.
     sim::FaultSpec first = s.experiment.faults.empty() ? sim::FaultSpec{} : s.experiment.faults.front();
     first.kind = sim::FaultKind::kActuatorDeadReported;

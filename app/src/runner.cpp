@@ -9,6 +9,7 @@
 #include "firmware_loop.hpp"
 #include "flight_recorder_writer.hpp"
 #include "tdvdc/firmware/chain.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 
 namespace tdvdc::app {
@@ -94,6 +95,9 @@ class RunMeter {
   fw::Vec3 p_at_stop_ = fw::Vec3::Zero();
   fw::JointVec q_at_stop_ = fw::JointVec::Zero();
   fw::Vec3 e_cart_ = fw::Vec3::Zero();
+  fw::JointVec qd_true_prev_ = fw::JointVec::Zero();
+  double qdd_sq_ = 0.0;
+  long qdd_n_ = 0;
 };
 
 void RunMeter::noteModes(long k, double t) {
@@ -172,6 +176,18 @@ void RunMeter::afterCompute(long k, double t) {
   if (out.saturated != fw::kNoJoints) m_.within_torque_limits = false;
   m_.max_passive_required_torque_Nm = std::max(m_.max_passive_required_torque_Nm, out.passive_required_torque_max_Nm);
   if (k % record_every_ == 0) record(t, p_true, q_true);
+  // The TDE's acceleration against the plant's over the period that ended now.
+  const fw::JointVec qd_true = drives_.plant().velocity();
+  if (const auto* td = dynamic_cast<const fw::TdVdcController*>(&fl_.firmware().controller()); td != nullptr && k > 0) {
+    const fw::JointVec qdd_true = (qd_true - qd_true_prev_) / s_.firmware.period_s;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      if (fw::inMask(passive_, j)) continue;
+      const double e = td->accelerationEstimate_rad_s2()[j] - qdd_true[j];
+      qdd_sq_ += e * e;
+      ++qdd_n_;
+    }
+  }
+  qd_true_prev_ = qd_true;
 }
 
 void RunMeter::record(double t, const fw::Vec3& p_true, const fw::JointVec& q_true) {
@@ -221,6 +237,7 @@ void RunMeter::finish(long n) {
   // known_instant has no mode machine: its mode follows from the passive set.
   if (!use_monitor_) m_.final_mode = fw::modeName(passive_ == fw::kNoJoints ? fw::Mode::kFullyActuated : fw::Mode::kUnderactuated);
   for (int a = 0; a < 3; ++a) m_.rmse_m[static_cast<std::size_t>(a)] = std::sqrt(sum_sq_[static_cast<std::size_t>(a)] / std::max(1L, n));
+  if (qdd_n_ > 0) m_.qdd_estimate_rms_rad_s2 = std::sqrt(qdd_sq_ / static_cast<double>(qdd_n_));
   m_.post_fault_cart_rmse_m = post_n_ > 0 ? std::sqrt(post_sq_ / static_cast<double>(post_n_)) : 0.0;
   // No post-fault window (no fault, a fault after the end, or a divergence before it): nothing
   // to score (NaN: null in results.json), rather than a 0 that reads as perfect.

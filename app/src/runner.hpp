@@ -24,6 +24,9 @@ struct RunMetrics {
   double post_fault_cart_rmse_m = 0.0;
   double post_fault_cart_max_m = 0.0;
   double max_passive_required_torque_Nm = 0.0;  // Theorem-1 residual (TD-VDC), 0 for the others
+  // TD-VDC: RMS over the run and the active joints of its q̈ estimate minus the plant's average
+  // acceleration over the same period (what the TDE pairs with the applied torque); < 0: none.
+  double qdd_estimate_rms_rad_s2 = -1.0;
   bool finite = true;                  // false: diverged (non-finite state or torque, a joint faster
                                        // than 5x its speed limit, or the flange 1 m off the path)
   double diverged_at_s = -1.0;         // < 0: never

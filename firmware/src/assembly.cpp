@@ -1,5 +1,7 @@
 #include "tdvdc/firmware/assembly.hpp"
 
+#include "tdvdc/firmware/dynamics.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -98,6 +100,13 @@ FirmwareAssembly::FirmwareAssembly(const FirmwareConfig& config, const TaskPath&
   ControlCycleParams cycle_params;
   cycle_params.period_s = T;
   cycle_params.velocity_filter_hz = config_.velocity_filter_hz;
+  cycle_params.estimator = config_.estimator;
+  if (config_.estimator.kind == EstimatorKind::kKalman) {
+    // The jerk rule's inertia: the nominal model's at the path's start (docs/controller.md).
+    JointMat mass_kgm2;
+    massMatrix(model_->chain(), task_->startJoints(), mass_kgm2);
+    cycle_params.estimator_jerk_rad_s3 = kalmanJerkScale_rad_s3(mass_kgm2, config_.nominal_model);
+  }
   cycle_params.flight_post_trigger_records = records(config_.flight_recorder.aftermath_s, T);
   cycle_params.holding_model = model_.get();
   if (config_.fault_handling == FaultHandling::kMonitor) {

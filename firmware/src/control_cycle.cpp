@@ -27,6 +27,9 @@ ControlCycle::ControlCycle(Controller& controller, JointReferenceSource& task, F
   }
   if (!(params.period_s > 0.0)) throw std::invalid_argument("control cycle: period_s must be > 0");
   alpha_v_ = lowPassGain(params.velocity_filter_hz, params.period_s);
+  if (params.estimator.kind == EstimatorKind::kKalman) {
+    kalman_.emplace(params.estimator, params.period_s, params.estimator_jerk_rad_s3);
+  }
   feasibility_.table = feasibility;
 }
 
@@ -39,6 +42,8 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
     q_[j] = first[static_cast<std::size_t>(j)].position_rad;
     qd_[j] = first[static_cast<std::size_t>(j)].velocity_rad_s;
   }
+  qdd_.setZero();
+  if (kalman_) kalman_->reset(q_, qd_);
   task_.reset();
   controller_.reset(q_, qd_, JointVec::Zero());
   if (monitor_ != nullptr) monitor_->reset();
@@ -89,11 +94,20 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
   drive_ = drive;
   t_s_ = t_s;
   dt_s_ = dt_s;
+  for (int j = 0; j < kNumJoints; ++j) q_[j] = drive[static_cast<std::size_t>(j)].position_rad;
+  if (kalman_ && cycle_ > 0) {
+    // The positions stay the encoder's (the task and the monitor judge the reading); q̇ and q̈
+    // are the filter's. Cycle 0 keeps reset()'s seed (the drive's velocity).
+    kalman_->update(q_);
+    qd_ = kalman_->qd();
+    qdd_ = kalman_->qdd();
+  }
   for (int j = 0; j < kNumJoints; ++j) {
     const auto k = static_cast<std::size_t>(j);
-    q_[j] = drive[k].position_rad;
-    const double v = drive[k].velocity_rad_s;
-    qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
+    if (!kalman_) {
+      const double v = drive[k].velocity_rad_s;
+      qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
+    }
     // What the encoder said last while it was still moving (a frozen or silent one repeats itself).
     const bool changed = cycle_ == 0 || q_[j] != prev_q_rad_[j];
     if (changed) trusted_qd_rad_s_[j] = qd_[j];
@@ -123,6 +137,8 @@ void ControlCycle::control() noexcept {
   ControlInput in;
   in.q_rad = q_;
   in.qd_rad_s = qd_;
+  in.qdd_rad_s2 = qdd_;
+  in.qdd_valid = kalman_.has_value() && cycle_ > 0;
   in.ref = ref_;
   in.dt_s = dt_s_;
   controller_.step(in, out_);

@@ -228,8 +228,13 @@ void TdVdcController::step(const ControlInput& in, ControlOutput& out) noexcept 
   // velocity_filter_hz), the same for every controller and the task.
   qd_last_ = in.qd_rad_s;
   if (first_step_) qd_prev_ = qd_last_;
-  // Average acceleration over the last period, paired with the torque applied over it (§6).
-  qdd_hat_ = (qd_last_ - qd_prev_) / T;
+  // Average acceleration over the last period, paired with the torque applied over it (§6); the
+  // state estimator's when the control cycle runs one (docs/controller.md "State estimator").
+  if (in.qdd_valid) {
+    qdd_hat_ = in.qdd_rad_s2;
+  } else {
+    qdd_hat_ = (qd_last_ - qd_prev_) / T;
+  }
   const JointVec& q = in.q_rad;
   const JointVec& qd = qd_last_;
 

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 
 #include "tdvdc/firmware/reference_source.hpp"
 #include "tdvdc/firmware/control_model.hpp"
@@ -24,13 +25,18 @@
 #include "tdvdc/firmware/fault_monitor.hpp"
 #include "tdvdc/firmware/flight_recorder.hpp"
 #include "tdvdc/firmware/mode_machine.hpp"
+#include "tdvdc/firmware/state_estimator.hpp"
 #include "tdvdc/firmware/task_feasibility.hpp"
 
 namespace tdvdc::fw {
 
 struct ControlCycleParams {
   double period_s = 1e-4;
-  double velocity_filter_hz = 0.0;  // first-order low-pass on measured velocity (0 = off)
+  double velocity_filter_hz = 0.0;  // first-order low-pass on measured velocity (0 = off), lowpass only
+  // The joint state estimator (state_estimator.hpp). kalman: q̇ and q̈ from the encoder positions
+  // by the Kalman filter (velocity_filter_hz unused), q̈ passed to the controller.
+  EstimatorParams estimator;
+  JointVec estimator_jerk_rad_s3 = JointVec::Ones();  // kalman: the rule's jerk scale per joint
   // Records the flight recorder keeps after the fault that froze it (the aftermath).
   std::size_t flight_post_trigger_records = 5000;
   // The brake hand-over of a joint the controller no longer drives (an unobservable joint in a
@@ -87,6 +93,9 @@ class ControlCycle {
 
   [[nodiscard]] const JointVec& q() const noexcept { return q_; }
   [[nodiscard]] const JointVec& qd() const noexcept { return qd_; }
+  // The estimator's acceleration (kalman; zero with lowpass, which leaves q̈ to the controller).
+  [[nodiscard]] const JointVec& qdd() const noexcept { return qdd_; }
+  [[nodiscard]] EstimatorKind estimatorKind() const noexcept { return params_.estimator.kind; }
   [[nodiscard]] const JointReference& reference() const noexcept { return ref_; }
   [[nodiscard]] const ControlOutput& controlOutput() const noexcept { return out_; }
   [[nodiscard]] const MonitorOutput& monitorOutput() const noexcept { return monitor_out_; }
@@ -134,6 +143,8 @@ class ControlCycle {
   DriveSamples drive_{};
   JointVec q_ = JointVec::Zero();
   JointVec qd_ = JointVec::Zero();
+  JointVec qdd_ = JointVec::Zero();
+  std::optional<JointStateEstimator> kalman_;  // estimator kalman only
   JointReference ref_;
   ControlOutput out_;
   MonitorOutput monitor_out_;

@@ -33,6 +33,10 @@ struct JointReference {
 struct ControlInput {
   JointVec q_rad = JointVec::Zero();     // measured position
   JointVec qd_rad_s = JointVec::Zero();  // measured velocity
+  // The state estimator's acceleration (estimator kalman); qdd_valid false: none, a controller
+  // that needs one differentiates qd_rad_s itself.
+  JointVec qdd_rad_s2 = JointVec::Zero();
+  bool qdd_valid = false;
   JointReference ref;
   double dt_s = 1e-4;  // measured time since the previous step (the TDE delay)
 };

@@ -18,6 +18,7 @@
 #include "tdvdc/firmware/fault_monitor.hpp"
 #include "tdvdc/firmware/mode_machine.hpp"
 #include "tdvdc/firmware/robot_model.hpp"
+#include "tdvdc/firmware/state_estimator.hpp"
 #include "tdvdc/firmware/task_feasibility.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/firmware/trajectory.hpp"
@@ -82,6 +83,9 @@ struct FirmwareConfig {
   // First-order low-pass on the measured joint velocities, before every controller and the task
   // (0 = off): encoder-differentiated velocity needs it.
   double velocity_filter_hz = 0.0;
+  // How q̇ and q̈ are estimated (state_estimator.hpp): lowpass (the filter above, q̈ by the
+  // controller) or kalman (gains from the encoder, the period and the actuator).
+  EstimatorParams estimator;
   ControllerGains controllers;
   CartesianTaskParams task;
   FaultHandling fault_handling = FaultHandling::kKnownInstant;
