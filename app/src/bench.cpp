@@ -22,6 +22,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -48,6 +49,7 @@
 #include "firmware_loop.hpp"
 #include "rt_run.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
+#include "tdvdc/firmware/state_estimator.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
@@ -411,6 +413,71 @@ ControlStepResult benchControlStep(const BenchArgs& args) {
                 r.under.p99, r.under.p999, r.under.max);
     std::printf("  fully actuated:                  median %.2f p99 %.2f p99.9 %.2f max %.2f\n", r.full.median,
                 r.full.p99, r.full.p999, r.full.max);
+  }
+  return r;
+}
+
+// The Kalman state estimator (docs/controller.md "State estimator"): its update alone, per call
+// (batches of kBatch calls, so the clock's own cost is shared out), and the control step above
+// with it instead of the low-pass, measured back to back with a fresh low-pass run on the same
+// scenario so that the difference of the medians is the estimator's cost, not the machine's drift.
+struct EstimatorBench {
+  Stats update_us;                  // JointStateEstimator::update, six joints
+  Stats step_under, step_full;      // task + IK + TD-VDC with the Kalman estimator
+  double lowpass_under_median = 0;  // the same step with the low-pass, measured alongside
+  double added_us_median = 0;       // kalman minus lowpass, underactuated step
+};
+
+EstimatorBench benchEstimator(const BenchArgs& args) {
+  EstimatorBench r;
+  config::Scenario s = args.scenario;
+  fw::EstimatorParams& e = s.firmware.estimator;
+  e.kind = fw::EstimatorKind::kKalman;
+  if (e.encoder_counts_per_rev == 0) {
+    // The bench's scenario may have ideal sensing: the realistic preset's encoder (the cost does
+    // not depend on the data).
+    e.encoder_counts_per_rev = s.plant.sim.encoder_counts_per_rev != 0 ? s.plant.sim.encoder_counts_per_rev : 1u << 20;
+    e.encoder_noise_counts = s.plant.sim.encoder_counts_per_rev != 0 ? s.plant.sim.encoder_noise_counts : 0.5;
+  }
+  const StepTiming lowpass = timeControlSteps(args.scenario, args.cycles);
+  const StepTiming kalman = timeControlSteps(s, args.cycles);
+  r.step_under = stats(kalman.under_us);
+  r.step_full = stats(kalman.full_us);
+  r.lowpass_under_median = median(lowpass.under_us);
+  r.added_us_median = r.step_under.median - r.lowpass_under_median;
+
+  const double T = s.firmware.period_s;
+  fw::JointStateEstimator est(e, T, fw::JointVec::Constant(1e4));
+  est.reset(fw::JointVec::Zero(), fw::JointVec::Zero());
+  const double delta = 2.0 * 3.141592653589793 / static_cast<double>(e.encoder_counts_per_rev);
+  constexpr int kBatch = 64;
+  std::vector<double> per_update_us;
+  per_update_us.reserve(static_cast<std::size_t>(args.cycles));
+  double sink = 0.0;
+  long k = 0;
+  std::array<fw::JointVec, kBatch> z;
+  for (int b = 0; b < args.cycles; ++b) {
+    for (int i = 0; i < kBatch; ++i, ++k) {
+      for (int j = 0; j < fw::kNumJoints; ++j) z[static_cast<std::size_t>(i)][j] = delta * std::floor(0.5 * std::sin(3.0 * k * T + j) / delta);
+    }
+    const auto t0 = Clock::now();
+    for (int i = 0; i < kBatch; ++i) est.update(z[static_cast<std::size_t>(i)]);
+    const auto t1 = Clock::now();
+    sink += est.qdd()[0];
+    per_update_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count() / kBatch);
+  }
+  r.update_us = stats(per_update_us);
+  if (!std::isfinite(sink)) std::fprintf(stderr, "tdvdc-bench: the estimator diverged on its test signal\n");
+  if (!args.json) {
+    std::printf("state estimator (kalman, 2^%.0f counts) [us]: update alone (6 joints, batches of %d) median %.3f p99 %.3f max %.3f\n",
+                std::log2(static_cast<double>(e.encoder_counts_per_rev)), kBatch, r.update_us.median, r.update_us.p99,
+                r.update_us.max);
+    std::printf("  control step with it, underactuated: median %.2f p99 %.2f p99.9 %.2f max %.2f"
+                " (with the low-pass, measured alongside: median %.2f; added %.3f)\n",
+                r.step_under.median, r.step_under.p99, r.step_under.p999, r.step_under.max, r.lowpass_under_median,
+                r.added_us_median);
+    std::printf("  control step with it, fully actuated: median %.2f p99 %.2f p99.9 %.2f max %.2f\n", r.step_full.median,
+                r.step_full.p99, r.step_full.p999, r.step_full.max);
   }
   return r;
 }
@@ -835,6 +902,7 @@ app::Json jsonMissing(const VcanCycleResult& v) { return v.round_trip_us ? app::
 struct BenchResults {
   Stats codec;
   ControlStepResult step;
+  EstimatorBench estimator;
   std::vector<double> rtf_median;
   PeerTimes peers;
   app::MonitorOverhead monitor;
@@ -872,6 +940,10 @@ void printJson(const BenchResults& r) {
   const app::Json j = {
       {"control_step_us", json(r.step.under)},
       {"control_step_fully_actuated_us", json(r.step.full)},
+      {"estimator_us", json(r.estimator.update_us)},
+      {"control_step_kalman_us", json(r.estimator.step_under)},
+      {"control_step_kalman_fully_actuated_us", json(r.estimator.step_full)},
+      {"estimator_added_us_median", jsonNumber(r.estimator.added_us_median)},
       {"plant_realtime_factor", {{"ideal", jsonNumber(r.rtf_median[0])}, {"realistic", jsonNumber(r.rtf_median[1])}}},
       {"peers_inverse_dynamics_us",
        {{"ours", jsonNumber(median(r.peers.ours))},
@@ -979,6 +1051,7 @@ int main(int argc, char** argv) {
     if (args.vcan_only) return vcanOnly(args);
     BenchResults r;
     r.step = benchControlStep(args);
+    r.estimator = benchEstimator(args);
     r.rtf_median = benchPlant(args);
     r.peers = benchInverseDynamics(args, r.step);
     r.codec = benchCodec(args);
