@@ -26,7 +26,7 @@
 namespace tdvdc {
 namespace {
 
-using Gains = Eigen::Matrix<double, 3, fw::kNumJoints>;
+using Gains = Eigen::Matrix<double, 4, fw::kNumJoints>;
 
 Gains sameGains(const fw::KalmanGain& k) {
   Gains g;
@@ -121,6 +121,30 @@ TEST(StateEstimator, ExactOnConstantAccelerationInSteadyState) {
   EXPECT_LT((est.qdd() - a).cwiseAbs().maxCoeff(), 1e-4);
 }
 
+TEST(StateEstimator, ConstantJerkModelIsExactOnACubicAndTheOtherLags) {
+  // A cubic (constant jerk): the constant-jerk filter converges on it; the constant-acceleration
+  // one keeps a lag on q̈ (its steady-state bias under a jerk), which is what the jerk model buys.
+  const double T = 1e-4;
+  const double r = fw::encoderVariance_rad2(1u << 20, 0.5);
+  fw::JointStateEstimator cj(T, sameGains(fw::steadyStateKalmanGain(T, 1e3, r, fw::KalmanModel::kConstantJerk)));
+  fw::JointStateEstimator ca(T, sameGains(fw::steadyStateKalmanGain(T, 1e3, r)));
+  fw::JointVec jerk;
+  jerk << 5.0, -3.0, 1.0, 20.0, -8.0, 2.0;
+  cj.reset(fw::JointVec::Zero(), fw::JointVec::Zero());
+  ca.reset(fw::JointVec::Zero(), fw::JointVec::Zero());
+  const int n = 60000;
+  for (int i = 1; i <= n; ++i) {
+    const double t = i * T;
+    const fw::JointVec q = jerk * (t * t * t / 6.0);
+    cj.update(q);
+    ca.update(q);
+  }
+  const double t = n * T;
+  EXPECT_LT((cj.qdd() - jerk * t).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_LT((cj.jerk() - jerk).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_GT((ca.qdd() - jerk * t).cwiseAbs().maxCoeff(), 1e-3);
+}
+
 TEST(StateEstimator, NoiseOnQuantisedNoisyReadingsIsWhatItsCovariancePredicts) {
   // 2^18 counts with 1 count of noise (the coarse case), constant velocity: the
   // acceleration estimate's RMS matches the steady-state filter's response to white
@@ -134,9 +158,11 @@ TEST(StateEstimator, NoiseOnQuantisedNoisyReadingsIsWhatItsCovariancePredicts) {
   Eigen::Matrix3d F;
   F << 1, T, T * T / 2, 0, 1, T, 0, 0, 1;
   const Eigen::RowVector3d H(1, 0, 0);
-  const Eigen::Matrix3d A = (Eigen::Matrix3d::Identity() - k * H) * F;
+  const Eigen::Vector3d k3 = k.head<3>();
+  ASSERT_EQ(k[3], 0.0);  // constant acceleration: no jerk state
+  const Eigen::Matrix3d A = (Eigen::Matrix3d::Identity() - k3 * H) * F;
   Eigen::Matrix3d X = Eigen::Matrix3d::Zero();
-  for (int i = 0; i < 200000; ++i) X = A * X * A.transpose() + k * r * k.transpose();
+  for (int i = 0; i < 200000; ++i) X = A * X * A.transpose() + k3 * r * k3.transpose();
   const double predicted_qdd = std::sqrt(X(2, 2));
   const double predicted_qd = std::sqrt(X(1, 1));
 

@@ -206,7 +206,7 @@ void readControllers(const YamlField& c, double lambda, double period, const fw:
   if (out.names().empty()) fail(c, "no controller listed", "at least one of td_vdc, smc_pflc, ctc, pd_g");
 }
 
-// estimator: a kind (`estimator: kalman`) or a map {kind, encoder_counts_per_rev,
+// estimator: a kind (`estimator: kalman`) or a map {kind, model, encoder_counts_per_rev,
 // encoder_noise_counts, jerk_scale}. The encoder keys are needed for kalman here; a scenario
 // takes the simulated plant's when they are left out (parseScenario).
 void readEstimator(const YamlField& f, fw::EstimatorParams& p, bool encoder_optional) {
@@ -217,8 +217,11 @@ void readEstimator(const YamlField& f, fw::EstimatorParams& p, bool encoder_opti
   if (f.node.IsScalar()) {
     kindAt(f);
   } else {
-    requireKeys(f, {"kind", "encoder_counts_per_rev", "encoder_noise_counts", "jerk_scale"});
+    requireKeys(f, {"kind", "model", "encoder_counts_per_rev", "encoder_noise_counts", "jerk_scale"});
     kindAt(requireKey(f, "kind"));
+    if (auto m = optionalKey(f, "model")) {
+      p.model = *fw::kalmanModelFromName(readChoice(*m, {"constant_acceleration", "constant_jerk"}));
+    }
     if (auto c = optionalKey(f, "encoder_counts_per_rev")) {
       p.encoder_counts_per_rev = static_cast<std::uint32_t>(readInt(*c, 1, 1 << 30));
     }

@@ -379,6 +379,7 @@ void printScenario(Printer& p, const cfg::Scenario& s) {
   p.open("estimator");
   p.kv("kind", fw::estimatorName(f.estimator.kind));
   if (f.estimator.kind == fw::EstimatorKind::kKalman) {
+    p.kv("model", fw::kalmanModelName(f.estimator.model));
     p.kv("encoder_counts_per_rev", num(f.estimator.encoder_counts_per_rev));
     p.kv("encoder_noise_counts", num(f.estimator.encoder_noise_counts));
     p.kv("jerk_scale", num(f.estimator.jerk_scale));

@@ -31,6 +31,20 @@ const char* estimatorName(EstimatorKind kind) noexcept {
   return "?";
 }
 
+const char* kalmanModelName(KalmanModel model) noexcept {
+  switch (model) {
+    case KalmanModel::kConstantAcceleration: return "constant_acceleration";
+    case KalmanModel::kConstantJerk: return "constant_jerk";
+  }
+  return "?";
+}
+
+std::optional<KalmanModel> kalmanModelFromName(std::string_view name) noexcept {
+  if (name == "constant_acceleration") return KalmanModel::kConstantAcceleration;
+  if (name == "constant_jerk") return KalmanModel::kConstantJerk;
+  return std::nullopt;
+}
+
 std::optional<EstimatorKind> estimatorFromName(std::string_view name) noexcept {
   if (name == "lowpass") return EstimatorKind::kLowPass;
   if (name == "kalman") return EstimatorKind::kKalman;
@@ -73,38 +87,62 @@ JointVec kalmanJerkScale_rad_s3(const JointMat& mass_kgm2, const RobotModel& mod
   return j;
 }
 
-KalmanGain steadyStateKalmanGain(double period_s, double jerk_rad_s3, double r_rad2) {
-  if (!(period_s > 0.0) || !(jerk_rad_s3 > 0.0) || !(r_rad2 > 0.0) || !std::isfinite(period_s) ||
-      !std::isfinite(jerk_rad_s3) || !std::isfinite(r_rad2)) {
-    throw std::invalid_argument("estimator: the Kalman gain needs period_s, jerk and the measurement variance > 0 (got " +
-                                str(period_s) + ", " + str(jerk_rad_s3) + ", " + str(r_rad2) + ")");
+namespace {
+
+// The steady-state gain of an N-state integrator chain (the last state a random walk) in the
+// scaled state [x0, x1 T, ..., x_{N-1} T^{N-1}], everything divided by r: F_ij = 1/(j-i)!, and a
+// white N-th derivative of density S over one period gives Q_ij = Λ² / ((N-1-i)! (N-1-j)! (2N-1-i-j)),
+// Λ = scale T^N / √r.
+template <int N>
+Eigen::Matrix<double, N, 1> scaledGain(double lambda) {
+  using Mat = Eigen::Matrix<double, N, N>;
+  using Vec = Eigen::Matrix<double, N, 1>;
+  auto fact = [](int n) {
+    double f = 1.0;
+    for (int i = 2; i <= n; ++i) f *= i;
+    return f;
+  };
+  Mat F = Mat::Zero();
+  Mat Q;
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) {
+      if (j >= i) F(i, j) = 1.0 / fact(j - i);
+      Q(i, j) = lambda * lambda / (fact(N - 1 - i) * fact(N - 1 - j) * (2 * N - 1 - i - j));
+    }
   }
-  // In the scaled state [q, q̇ T, q̈ T²] with everything divided by r, the problem depends on the
-  // tracking index Λ = jerk T³ / √r alone: F = [1 1 1/2; 0 1 1; 0 0 1], Q = Λ² [1/20 1/8 1/6;
-  // 1/8 1/3 1/2; 1/6 1/2 1] (white jerk of density S = jerk² T over one period), R = 1.
-  const double T = period_s;
-  const double lambda = jerk_rad_s3 * T * T * T / std::sqrt(r_rad2);
-  Eigen::Matrix3d F;
-  F << 1.0, 1.0, 0.5, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0;
-  Eigen::Matrix3d Q;
-  Q << 1.0 / 20, 1.0 / 8, 1.0 / 6, 1.0 / 8, 1.0 / 3, 1.0 / 2, 1.0 / 6, 1.0 / 2, 1.0;
-  Q *= lambda * lambda;
-  Eigen::Matrix3d P = Eigen::Matrix3d::Identity();  // a vague start: the recursion forgets it
-  Eigen::Vector3d k = Eigen::Vector3d::Zero();
+  Mat P = Mat::Identity();  // a vague start: the recursion forgets it
+  Vec k = Vec::Zero();
   constexpr int kMaxIterations = 10'000'000;
   for (int it = 0; it < kMaxIterations; ++it) {
-    const Eigen::Matrix3d Pp = F * P * F.transpose() + Q;
-    const Eigen::Vector3d k_new = Pp.col(0) / (Pp(0, 0) + 1.0);
+    const Mat Pp = F * P * F.transpose() + Q;
+    const Vec k_new = Pp.col(0) / (Pp(0, 0) + 1.0);
     P = Pp - k_new * Pp.row(0);
     P = 0.5 * (P + P.transpose());
     const bool done = it > 10 && ((k_new - k).cwiseAbs().array() <= 1e-13 * k_new.cwiseAbs().array()).all();
     k = k_new;
-    if (done) return KalmanGain(k[0], k[1] / T, k[2] / (T * T));
+    if (done) return k;
   }
   throw std::invalid_argument("estimator: the Riccati recursion did not converge (tracking index " + str(lambda) + ")");
 }
 
-JointStateEstimator::JointStateEstimator(double period_s, const Eigen::Matrix<double, 3, kNumJoints>& gains)
+}  // namespace
+
+KalmanGain steadyStateKalmanGain(double period_s, double jerk_rad_s3, double r_rad2, KalmanModel model, double rate_per_s) {
+  if (!(period_s > 0.0) || !(jerk_rad_s3 > 0.0) || !(r_rad2 > 0.0) || !(rate_per_s > 0.0) || !std::isfinite(period_s) ||
+      !std::isfinite(jerk_rad_s3) || !std::isfinite(r_rad2) || !std::isfinite(rate_per_s)) {
+    throw std::invalid_argument("estimator: the Kalman gain needs period_s, jerk, rate and the measurement variance > 0 (got " +
+                                str(period_s) + ", " + str(jerk_rad_s3) + ", " + str(rate_per_s) + ", " + str(r_rad2) + ")");
+  }
+  const double T = period_s;
+  if (model == KalmanModel::kConstantAcceleration) {
+    const Eigen::Vector3d k = scaledGain<3>(jerk_rad_s3 * T * T * T / std::sqrt(r_rad2));
+    return KalmanGain(k[0], k[1] / T, k[2] / (T * T), 0.0);
+  }
+  const Eigen::Vector4d k = scaledGain<4>(rate_per_s * jerk_rad_s3 * T * T * T * T / std::sqrt(r_rad2));
+  return KalmanGain(k[0], k[1] / T, k[2] / (T * T), k[3] / (T * T * T));
+}
+
+JointStateEstimator::JointStateEstimator(double period_s, const Eigen::Matrix<double, 4, kNumJoints>& gains)
     : T_(period_s), gains_(gains) {
   if (!(period_s > 0.0)) throw std::invalid_argument("estimator: period_s must be > 0");
   if (!gains.allFinite()) throw std::invalid_argument("estimator: non-finite gains");
@@ -112,11 +150,11 @@ JointStateEstimator::JointStateEstimator(double period_s, const Eigen::Matrix<do
 
 namespace {
 
-Eigen::Matrix<double, 3, kNumJoints> ruleGains(const EstimatorParams& p, double period_s, const JointVec& jerk_rad_s3) {
+Eigen::Matrix<double, 4, kNumJoints> ruleGains(const EstimatorParams& p, double period_s, const JointVec& jerk_rad_s3) {
   validate(p);
   const double r = encoderVariance_rad2(p.encoder_counts_per_rev, p.encoder_noise_counts);
-  Eigen::Matrix<double, 3, kNumJoints> g;
-  for (int j = 0; j < kNumJoints; ++j) g.col(j) = steadyStateKalmanGain(period_s, p.jerk_scale * jerk_rad_s3[j], r);
+  Eigen::Matrix<double, 4, kNumJoints> g;
+  for (int j = 0; j < kNumJoints; ++j) g.col(j) = steadyStateKalmanGain(period_s, p.jerk_scale * jerk_rad_s3[j], r, p.model);
   return g;
 }
 
@@ -129,17 +167,21 @@ void JointStateEstimator::reset(const JointVec& q_rad, const JointVec& qd_rad_s)
   q_ = q_rad;
   qd_ = qd_rad_s;
   qdd_.setZero();
+  jerk_.setZero();
 }
 
 void JointStateEstimator::update(const JointVec& q_meas_rad) noexcept {
   const double T = T_;
-  // Predict (constant acceleration over the period), then correct with the innovation.
-  const JointVec q_pred = q_ + T * qd_ + (0.5 * T * T) * qdd_;
-  const JointVec qd_pred = qd_ + T * qdd_;
+  // Predict over the period (the jerk state stays 0 with the constant-acceleration model, whose
+  // jerk gain is 0), then correct with the innovation.
+  const JointVec q_pred = q_ + T * qd_ + (0.5 * T * T) * qdd_ + (T * T * T / 6.0) * jerk_;
+  const JointVec qd_pred = qd_ + T * qdd_ + (0.5 * T * T) * jerk_;
+  const JointVec qdd_pred = qdd_ + T * jerk_;
   const JointVec e = q_meas_rad - q_pred;
   q_ = q_pred + gains_.row(0).transpose().cwiseProduct(e);
   qd_ = qd_pred + gains_.row(1).transpose().cwiseProduct(e);
-  qdd_ += gains_.row(2).transpose().cwiseProduct(e);
+  qdd_ = qdd_pred + gains_.row(2).transpose().cwiseProduct(e);
+  jerk_ += gains_.row(3).transpose().cwiseProduct(e);
 }
 
 }  // namespace tdvdc::fw
