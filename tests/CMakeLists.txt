@@ -204,3 +204,9 @@ target_link_libraries(test_tde_margin PRIVATE tdvdc_app)
 # The robustness family's loader and draw (docs/scenario_format.md "Robustness family").
 tdvdc_test(test_robustness test_robustness.cpp)
 target_link_libraries(test_robustness PRIVATE tdvdc_app)
+
+# The drives' consumer of the master's heartbeat, the sync_overflow key, the CAN FD aggregate
+# layout in process (docs/socketcan.md); their HIL halves are hil_master_heartbeat and
+# hil_run_over_vcan_fd.
+tdvdc_test(test_can_fd_heartbeat test_can_fd_heartbeat.cpp)
+target_link_libraries(test_can_fd_heartbeat PRIVATE tdvdc_app)

@@ -123,6 +123,18 @@ cc bus_bitrate "bitrate.yaml:" "bus.interfaces[0].bitrate" "'300000'" "no CAN co
 # six drives on one classic 1 Mbit/s interface at 10 kHz: ~210 % of the wire
 variant "$run" "$d/runs/budget.yaml" 's/{name: vcan0, bitrate: 0, fd: false}/{name: vcan0, bitrate: 1000000, fd: false}/'
 cc bus_over_budget "budget.yaml:" "bus.interfaces[0]" "> 100 %" "a higher bit rate" -- "$tdvdc" check-config "$d/runs/budget.yaml"
+# bus.sync_overflow (CiA 301 0x1019): 0 or 2..240; 1 and 241..255 are reserved, the rest is no value
+variant "$run" "$d/runs/sync1.yaml" 's/^  layout: classic$/  layout: classic\n  sync_overflow: 1/'
+cc bus_sync_overflow_1 "sync1.yaml:" "bus.sync_overflow" "'1'" "reserved" "0 (SYNC without the counter) or an integer in [2, 240]" -- "$tdvdc" check-config "$d/runs/sync1.yaml"
+variant "$run" "$d/runs/sync241.yaml" 's/^  layout: classic$/  layout: classic\n  sync_overflow: 241/'
+cc bus_sync_overflow_241 "sync241.yaml:" "bus.sync_overflow" "'241'" "[2, 240]" -- "$tdvdc" check-config "$d/runs/sync241.yaml"
+variant "$run" "$d/runs/sync_neg.yaml" 's/^  layout: classic$/  layout: classic\n  sync_overflow: -2/'
+cc bus_sync_overflow_negative "sync_neg.yaml:" "bus.sync_overflow" "'-2'" -- "$tdvdc" check-config "$d/runs/sync_neg.yaml"
+variant "$run" "$d/runs/sync_frac.yaml" 's/^  layout: classic$/  layout: classic\n  sync_overflow: 2.5/'
+cc bus_sync_overflow_fraction "sync_frac.yaml:" "bus.sync_overflow" "'2.5'" -- "$tdvdc" check-config "$d/runs/sync_frac.yaml"
+# bus.layout fd_aggregate needs fd: true on the interfaces with drives
+variant "$run" "$d/runs/fd_classic.yaml" 's/^  layout: classic$/  layout: fd_aggregate/'
+cc bus_fd_aggregate_on_classic "fd_classic.yaml:" "bus.layout" "vcan0 has fd: false" "fd: true on every interface" -- "$tdvdc" check-config "$d/runs/fd_classic.yaml"
 
 # ---- log2csv ----------------------------------------------------------------------------------
 # A real tdlog (20 simulated cycles of the healthy run), then a truncated and a garbage one.

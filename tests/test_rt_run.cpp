@@ -189,8 +189,8 @@ TEST(RunFileBus, RefusesBadBusesAtTheirKey) {
   // over budget: six drives on one classic 1 Mbit/s interface at 10 kHz (~210 %)
   EXPECT_THAT(runErrorOf(busRun("[{name: can0, bitrate: 1000000}]", sixOn("can0"))),
               AllOf(HasSubstr("bus.interfaces[0]"), HasSubstr("> 100 %")));
-  // not built yet
-  EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  layout: fd_aggregate\n")), AllOf(HasSubstr("bus.layout"), HasSubstr("not built yet")));
+  // the FD layout on a classic interface
+  EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  layout: fd_aggregate\n")), AllOf(HasSubstr("bus.layout"), HasSubstr("can0 has fd: false")));
   EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  bus_time: true\n")), AllOf(HasSubstr("bus.bus_time"), HasSubstr("bitrate 0")));
   EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  codec: none\n")), AllOf(HasSubstr("bus.codec"), HasSubstr("always CiA 402")));
   EXPECT_THAT(runErrorOf(busRun(v, sixOn("can0"), "  warn_load: 1.5\n")), HasSubstr("bus.warn_load"));

@@ -51,7 +51,7 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
   BusConfig& bus = c.bus;
   requireKeys(b, {"backend", "codec", "lockstep", "reply_timeout_s", "layout", "bus_time", "warn_load", "heartbeat",
                     "boot_timeout_s", "tx_drop_fault_cycles", "node_conflict_syncs", "node_conflict_window_syncs",
-                    "interfaces", "scaling", "drives"});
+                    "interfaces", "scaling", "drives", "sync_overflow"});
   std::optional<YamlField> backend_f = optionalKey(b, "backend");
   if (backend_f) bus.backend = readChoice(*backend_f, {"sim", "socketcan"}) == "socketcan" ? BusBackend::kSocketCan : BusBackend::kSim;
   std::optional<YamlField> codec_f = optionalKey(b, "codec");
@@ -64,17 +64,26 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
   }
   if (auto f = optionalKey(b, "lockstep")) bus.lockstep = readBool(*f);
   if (auto f = optionalKey(b, "reply_timeout_s")) bus.reply_timeout_s = readDouble(*f, NumberRange{0.0, 10.0, true, false});
-  if (auto f = optionalKey(b, "layout")) {
-    if (readChoice(*f, {"classic", "fd_aggregate"}) == "fd_aggregate") {
-      fail(*f, "got 'fd_aggregate', which is not built yet: hal::SocketCanBus sends the classic layout only (docs/socketcan.md, \"Not done yet\")",
-           "classic");
+  std::optional<YamlField> layout_f = optionalKey(b, "layout");
+  if (layout_f) {
+    bus.layout = readChoice(*layout_f, {"classic", "fd_aggregate"}) == "fd_aggregate" ? hal::cia402::BusLayout::kFdAggregate
+                                                                                       : hal::cia402::BusLayout::kClassic;
+  }
+  if (auto f = optionalKey(b, "sync_overflow")) {
+    // CiA 301 0x1019: 0 (SYNC without data) or 2..240; 1 and 241..255 are reserved.
+    const char* allowed = "0 (SYNC without the counter) or an integer in [2, 240]";
+    const double v = readDouble(*f, NumberRange::finite());
+    if (v != std::floor(v) || v < 0.0 || v > 255.0) fail(*f, "got " + writtenValue(f->node) + ", not a value of 0x1019 (UNSIGNED8)", allowed);
+    if (v == 1.0 || v > hal::cia402::kSyncCounterMax) {
+      fail(*f, "got " + writtenValue(f->node) + ", a reserved value of 0x1019 (the synchronous counter overflow value)", allowed);
     }
+    bus.sync_overflow = static_cast<int>(v);
   }
   std::optional<YamlField> bus_time_f = optionalKey(b, "bus_time");
   if (bus_time_f) bus.bus_time = readBool(*bus_time_f);
   if (auto f = optionalKey(b, "warn_load")) bus.warn_load = readDouble(*f, NumberRange{0.0, 1.0, true, false});
   if (auto h = optionalKey(b, "heartbeat")) {
-    requireKeys(*h, {"master_period_s", "drive_period_s", "consumer_timeout_s"});
+    requireKeys(*h, {"master_period_s", "drive_period_s", "consumer_timeout_s", "drive_consumer_timeout_s"});
     if (auto f = optionalKey(*h, "master_period_s")) bus.master_heartbeat_s = readDouble(*f, NumberRange{0.0, 65.535, true, false});
     if (auto f = optionalKey(*h, "drive_period_s")) bus.drive_heartbeat_s = readDouble(*f, NumberRange{0.0, 65.535, true, false});
     bus.heartbeat_timeout_s = 3.0 * bus.drive_heartbeat_s;
@@ -84,6 +93,16 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
         fail(*f, "got " + writtenValue(f->node) + ", not longer than the drive's heartbeat period",
              "a time > heartbeat.drive_period_s = " + formatNumber(bus.drive_heartbeat_s) + " s");
       }
+    }
+    // The drives' consumer of the master's heartbeat (their 0x1016): the same time both ways
+    // unless given.
+    bus.drive_consumer_timeout_s = bus.heartbeat_timeout_s;
+    std::optional<YamlField> dc_f = optionalKey(*h, "drive_consumer_timeout_s");
+    if (dc_f) bus.drive_consumer_timeout_s = readDouble(*dc_f, NumberRange{0.0, 65.535, true, false});
+    if (!(bus.drive_consumer_timeout_s > bus.master_heartbeat_s)) {
+      const YamlField& at = dc_f ? *dc_f : *h;
+      fail(at, "drive_consumer_timeout_s = " + formatNumber(bus.drive_consumer_timeout_s) + " s is not longer than the master's heartbeat period",
+           "a time > heartbeat.master_period_s = " + formatNumber(bus.master_heartbeat_s) + " s");
     }
   }
   if (auto f = optionalKey(b, "boot_timeout_s")) bus.boot_timeout_s = readDouble(*f, NumberRange{0.0, 60.0, true, false});
@@ -125,7 +144,9 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
       if (auto k = optionalKey(e, "data_bitrate")) {
         ic.data_bitrate = static_cast<std::uint32_t>(readInt(*k, 0, 8000000));
         if (!ic.fd && ic.data_bitrate != 0) fail(*k, "got " + writtenValue(k->node) + " on a classic interface (fd: false)", "0 or no key, or fd: true");
-        if (ic.fd) {
+        // bitrate 0 (no bit timing: vcan) has no data phase either: data_bitrate 0 is its value,
+        // as check-config prints it.
+        if (ic.fd && !(ic.bitrate == 0 && ic.data_bitrate == 0)) {
           try {
             hal::budget::checkDataBitrate("interface " + ic.name, ic.data_bitrate, ic.bitrate);
           } catch (const std::invalid_argument& ex) {
@@ -183,6 +204,21 @@ void parseBus(const YamlField& b, RunConfig& c, const RunLoadOptions& options) {
       if (!mapped[j]) fail(*drives_f, "joint " + std::to_string(j + 1) + " is not mapped", "one entry for each joint 1..6");
     }
     bus.has_drives = true;
+  }
+  if (bus.layout == hal::cia402::BusLayout::kFdAggregate) {
+    // One FD command and one FD feedback frame per interface: FD sockets on every interface with drives.
+    for (std::size_t i = 0; i < bus.interfaces.size(); ++i) {
+      bool has = false;
+      for (const BusDriveConfig& d : bus.drives) has = has || d.interface == static_cast<int>(i);
+      if (has && !bus.interfaces[i].fd) {
+        fail(*layout_f, "got 'fd_aggregate', but interface " + bus.interfaces[i].name + " has fd: false",
+             "classic, or fd: true on every interface with drives (vcan: ip link set vcanN mtu 72)");
+      }
+    }
+    if (bus.bus_time) {
+      fail(*layout_f, "got 'fd_aggregate' with bus_time: true (the virtual wire times classic frames only)",
+           "classic, or bus_time: false");
+    }
   }
   if (bus.bus_time) {
     // The simulated drives impose the wire time of each interface's bit rate, in simulated time.
@@ -264,6 +300,7 @@ std::vector<hal::budget::InterfaceBudgetInput> budgetInputs(const RunConfig& c) 
     in.master_heartbeat_s = bus.master_heartbeat_s;
     in.drive_heartbeat_s = bus.drive_heartbeat_s;
     in.layout = bus.layout;
+    in.sync_counter = bus.sync_overflow != 0;  // SYNC with the counter byte: 10 bits more per cycle
     out.push_back(in);
   }
   return out;

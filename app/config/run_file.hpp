@@ -54,6 +54,11 @@ struct BusConfig {
   double master_heartbeat_s = 0.1;  // the master's heartbeat producer period
   double drive_heartbeat_s = 0.1;   // each drive's heartbeat producer period (0x1017)
   double heartbeat_timeout_s = 0.3; // consumer timeout (0x1016): the master raises heartbeat_timeout
+  // The drives' consumer of the master's heartbeat (their 0x1016; the drive server's): default
+  // heartbeat_timeout_s. On its expiry each drive brakes and reports EMCY 0x8130.
+  double drive_consumer_timeout_s = 0.3;
+  // The drives' 0x1019 (hal::SocketCanConfig::sync_overflow): 0 SYNC without data, 2..240 with the counter.
+  int sync_overflow = 0;
   double boot_timeout_s = 2.0;
   int tx_drop_fault_cycles = 3;        // hal::SocketCanConfig's, same meaning and defaults
   int node_conflict_syncs = 3;

@@ -132,12 +132,14 @@ void printRun(Printer& p, const cfg::RunConfig& c) {
   p.kv("lockstep", boolean(b.lockstep));
   p.kv("reply_timeout_s", num(b.reply_timeout_s));
   p.kv("layout", c4::toString(b.layout));
+  p.kv("sync_overflow", num(b.sync_overflow));
   p.kv("bus_time", boolean(b.bus_time));
   p.kv("warn_load", num(b.warn_load));
   p.open("heartbeat");
   p.kv("master_period_s", num(b.master_heartbeat_s));
   p.kv("drive_period_s", num(b.drive_heartbeat_s));
   p.kv("consumer_timeout_s", num(b.heartbeat_timeout_s));
+  p.kv("drive_consumer_timeout_s", num(b.drive_consumer_timeout_s));
   p.close();
   p.kv("boot_timeout_s", num(b.boot_timeout_s));
   p.kv("tx_drop_fault_cycles", num(b.tx_drop_fault_cycles));

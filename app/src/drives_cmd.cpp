@@ -31,6 +31,8 @@ sim::CanDriveServerConfig driveServerConfig(const config::RunConfig& c) {
   sc.drives = cia402DriveConfig(c.bus, c.scenario.firmware.period_s);
   sc.heartbeat_period_s = c.bus.drive_heartbeat_s;
   sc.return_on_nmt_stop = true;
+  sc.sync_overflow = static_cast<std::uint8_t>(c.bus.sync_overflow);
+  sc.master_heartbeat_timeout_s = c.bus.drive_consumer_timeout_s;  // the drives consume the master's heartbeat
   return sc;
 }
 
@@ -48,8 +50,9 @@ int serveDrives(const config::RunConfig& c, std::uint64_t max_syncs) {
     std::printf("%snode %u on %s", j == 0 ? "" : ", ", static_cast<unsigned>(sc.drives.nodes[j]),
                 sc.interfaces[sc.drives.interface[j]].name.c_str());
   }
-  std::printf("), lockstep (one plant step per SYNC round)%s; until SIGINT / SIGTERM or NMT stop\n",
-              sc.drives.bus_time.enabled ? ", bus time (the interfaces' bit rates)" : "");
+  std::printf("), lockstep (one plant step per SYNC round)%s%s; until SIGINT / SIGTERM or NMT stop\n",
+              sc.drives.bus_time.enabled ? ", bus time (the interfaces' bit rates)" : "",
+              sc.drives.layout == hal::cia402::BusLayout::kFdAggregate ? ", CAN FD aggregate layout" : "");
   for (const sim::FaultSpec& f : drives->options().faults) {
     if (!sim::isBusOnly(f.kind)) continue;
     std::printf("drives: bus fault %s on joint %d at cycle %lld\n", sim::toString(f.kind), f.joint,
@@ -81,6 +84,13 @@ int serveDrives(const config::RunConfig& c, std::uint64_t max_syncs) {
                 static_cast<unsigned long long>(k.links_set_down), static_cast<unsigned long long>(k.links_lost),
                 link_error.c_str());
   }
+  // The SYNC counter (bus.sync_overflow) and the drives' consumer of the master's heartbeat.
+  std::printf("drives: sync_overflow %u, sync_counter_errors %llu, last SYNC counter %u; master heartbeat consumer %.3f s: "
+              "%llu timeouts, %llu drives braked\n",
+              static_cast<unsigned>(sc.sync_overflow), static_cast<unsigned long long>(k.sync_counter_errors),
+              static_cast<unsigned>(k.last_sync_counter), sc.master_heartbeat_timeout_s,
+              static_cast<unsigned long long>(k.master_heartbeat_timeouts),
+              static_cast<unsigned long long>(k.heartbeat_fault_reactions));
   const fw::TimingStats& si = server.syncInterval();
   std::printf("drives: SYNC to SYNC (the master's whole cycle) [us]: p50 %.0f, p99 %.0f, max %.0f over %llu intervals\n",
               static_cast<double>(si.percentile_ns(50)) * 1e-3, static_cast<double>(si.percentile_ns(99)) * 1e-3,

@@ -39,6 +39,8 @@ sim::Cia402DriveConfig cia402DriveConfig(const config::BusConfig& bus, double pe
   c.bus_time.period_s = period_s;
   c.bus_time.master_heartbeat_s = bus.master_heartbeat_s;
   c.bus_time.drive_heartbeat_s = bus.drive_heartbeat_s;
+  c.bus_time.sync_counter = bus.sync_overflow != 0;
+  c.layout = bus.layout;
   for (std::size_t i = 0; i < bus.interfaces.size() && i < c.bus_time.bitrate_bps.size(); ++i) {
     c.bus_time.bitrate_bps[i] = bus.interfaces[i].bitrate;
   }
@@ -63,6 +65,8 @@ hal::SocketCanConfig socketCanConfig(const config::BusConfig& bus, double period
   c.tx_drop_fault_cycles = bus.tx_drop_fault_cycles;
   c.node_conflict_syncs = bus.node_conflict_syncs;
   c.node_conflict_window_syncs = bus.node_conflict_window_syncs;
+  c.sync_overflow = bus.sync_overflow;
+  c.layout = bus.layout;
   return c;
 }
 

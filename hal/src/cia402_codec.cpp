@@ -512,6 +512,13 @@ DecodeStatus decodeFdFeedback(const CanFrame& f, std::uint8_t node, FdFeedback& 
   return DecodeStatus::kOk;
 }
 
+double fdVelocityRadS(const DriveScale& scale, std::int32_t previous_counts, std::int32_t counts, std::int64_t syncs,
+                      double period_s) noexcept {
+  if (syncs <= 0 || !(period_s > 0.0)) return 0.0;
+  const std::int64_t delta = static_cast<std::int64_t>(counts) - static_cast<std::int64_t>(previous_counts);
+  return static_cast<double>(delta) * scale.positionRad(1) / (static_cast<double>(syncs) * period_s);
+}
+
 // ---- master side ---------------------------------------------------------------------------
 
 EncodeStatus DriveCommander::command(const DriveCommand& cmd, std::uint16_t statusword, const DriveScale& scale,

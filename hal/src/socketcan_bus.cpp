@@ -96,6 +96,16 @@ SocketCanBus::SocketCanBus(SocketCanConfig config) : config_(std::move(config)) 
     if (slot >= 0) fail(key + ".node = " + std::to_string(d.node) + ": already drive " + std::to_string(slot));
     slot = static_cast<std::int8_t>(j);
     scale_.emplace_back(d.scaling);  // throws std::invalid_argument naming the scaling key
+    auto& g = fd_node_[static_cast<std::size_t>(d.interface)];
+    if (g == 0) g = d.node;  // the FD feedback's producer: the interface's first drive
+  }
+  if (config_.layout == c4::BusLayout::kFdAggregate) {
+    for (int i = 0; i < n_if_; ++i) {
+      if (fd_node_[static_cast<std::size_t>(i)] != 0 && !config_.interfaces[static_cast<std::size_t>(i)].fd) {
+        fail("layout = fd_aggregate: interfaces[" + std::to_string(i) + "] (" + config_.interfaces[static_cast<std::size_t>(i)].name +
+             ") has drives and fd = false; allowed: fd = true on every interface with drives, or layout classic");
+      }
+    }
   }
 }
 
@@ -208,9 +218,18 @@ void SocketCanBus::start(BusFeedback& first) {
     for (int j = 0; j < kMaxDrives; ++j) {
       const SocketCanDrive& d = config_.drives[static_cast<std::size_t>(j)];
       if (d.interface != i) continue;
-      for (std::uint32_t base : {c4::kCobTpdo1Base, c4::kCobTpdo2Base, c4::kCobEmcyBase, c4::kCobHeartbeatBase}) {
+      if (config_.layout == c4::BusLayout::kClassic) {
+        for (std::uint32_t base : {c4::kCobTpdo1Base, c4::kCobTpdo2Base}) {
+          filters.push_back({base + d.node, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG});
+        }
+      }
+      for (std::uint32_t base : {c4::kCobEmcyBase, c4::kCobHeartbeatBase}) {
         filters.push_back({base + d.node, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG});
       }
+    }
+    // FD layout: the one feedback frame of this interface, 180 + its first drive's node.
+    if (config_.layout == c4::BusLayout::kFdAggregate && fd_node_[static_cast<std::size_t>(i)] != 0) {
+      filters.push_back({c4::kCobTpdo1Base + fd_node_[static_cast<std::size_t>(i)], CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG});
     }
     if (filters.empty()) {
       opt(SOL_CAN_RAW, CAN_RAW_FILTER, nullptr, 0, "CAN_RAW_FILTER");
@@ -263,6 +282,10 @@ void SocketCanBus::start(BusFeedback& first) {
   published_ = {};
   staged_ = {};
   staged_stamp_ns_.fill(0);
+  staged_counts_.fill(0);
+  published_counts_.fill(0);
+  published_sync_.fill(0);
+  has_published_counts_.fill(false);
 
   // NMT reset communication of all nodes, then each drive's boot-up.
   c4::CanFrame f;
@@ -546,7 +569,6 @@ void SocketCanBus::handleTpdo(int i, int j, const c4::CanFrame& frame, std::uint
   const auto ii = static_cast<std::size_t>(i);
   const auto k = static_cast<std::size_t>(j);
   SocketCanCounters& c = counters_[ii];
-  SocketCanDriveCounters& dc = drive_counters_[k];
   c4::Tpdo1 p1;
   c4::Tpdo2 p2;
   const c4::DecodeStatus st = one ? c4::decodeTpdo1(frame, node, p1) : c4::decodeTpdo2(frame, node, p2);
@@ -559,6 +581,57 @@ void SocketCanBus::handleTpdo(int i, int j, const c4::CanFrame& frame, std::uint
   }
   // A valid TPDO of ours: frames flow on this interface, whatever an error frame said.
   if (if_state_[ii].bus == CanBusState::kBusOff && running_) leaveBusOff(i);
+  takeObject(i, j, one, frame.data.data(), frame.len, stamp_ns, phase, [&] {
+    if (one) {
+      scale_[k].apply(p1, staged_[k]);
+      staged_stamp_ns_[k] = stamp_ns;
+    } else {
+      scale_[k].apply(p2, staged_[k]);
+    }
+  });
+}
+
+void SocketCanBus::handleFdFeedback(int i, const c4::CanFrame& frame, std::int64_t stamp_ns, Phase phase) noexcept {
+  const auto ii = static_cast<std::size_t>(i);
+  SocketCanCounters& c = counters_[ii];
+  c4::FdFeedback axes;
+  c4::DecodeStatus st = c4::decodeFdFeedback(frame, fd_node_[ii], axes);
+  for (int j = 0; j < kMaxDrives && st == c4::DecodeStatus::kOk; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    if (config_.drives[k].interface == i && c4::powerState(axes[k].statusword) == c4::PowerState::kUnknown) {
+      st = c4::DecodeStatus::kOutOfRange;  // one axis in no CiA 402 state: the frame is refused whole
+    }
+  }
+  if (st != c4::DecodeStatus::kOk) {
+    ++c.bad_frames;
+    if (st == c4::DecodeStatus::kWrongDlc) ++c.wrong_dlc;
+    if (st == c4::DecodeStatus::kOutOfRange) ++c.out_of_range;
+    return;
+  }
+  if (if_state_[ii].bus == CanBusState::kBusOff && running_) leaveBusOff(i);
+  // Each axis of ours is drive j's answer, TPDO1 and TPDO2 at once (its 8 bytes tell a duplicate
+  // from a conflicting twin).
+  for (int j = 0; j < kMaxDrives; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    if (config_.drives[k].interface != i) continue;
+    takeObject(i, j, true, frame.data.data() + c4::kFdFeedbackSlotLen * k, c4::kFdFeedbackSlotLen, stamp_ns, phase, [&] {
+      scale_[k].apply(axes[k], staged_[k]);
+      staged_counts_[k] = axes[k].position_counts;
+      staged_stamp_ns_[k] = stamp_ns;
+    });
+    got2_[k] = got1_[k];
+    owed2_[k] = false;
+  }
+}
+
+template <typename Apply>
+void SocketCanBus::takeObject(int i, int j, bool one, const std::uint8_t* bytes, std::uint8_t len, std::int64_t stamp_ns,
+                              Phase phase, const Apply& apply) noexcept {
+  (void)stamp_ns;
+  const auto ii = static_cast<std::size_t>(i);
+  const auto k = static_cast<std::size_t>(j);
+  SocketCanCounters& c = counters_[ii];
+  SocketCanDriveCounters& dc = drive_counters_[k];
   // In lockstep, what is read before this cycle's SYNC answers the previous one.
   const bool late = phase == Phase::kBeforeSync && config_.lockstep && running_;
   bool& got = one ? got1_[k] : got2_[k];
@@ -566,14 +639,9 @@ void SocketCanBus::handleTpdo(int i, int j, const c4::CanFrame& frame, std::uint
   Payload& acc = one ? acc1_[k] : acc2_[k];
   const auto accept = [&] {
     got = true;
-    acc.len = frame.len;
-    std::memcpy(acc.data.data(), frame.data.data(), frame.len);
-    if (one) {
-      scale_[k].apply(p1, staged_[k]);
-      staged_stamp_ns_[k] = stamp_ns;
-    } else {
-      scale_[k].apply(p2, staged_[k]);
-    }
+    acc.len = len;
+    std::memcpy(acc.data.data(), bytes, len);
+    apply();
   };
   if (got && owed && !late && phase == Phase::kAfterSync) {
     // The second frame of this object in this wait from a drive that owed the previous SYNC's:
@@ -586,7 +654,7 @@ void SocketCanBus::handleTpdo(int i, int j, const c4::CanFrame& frame, std::uint
   }
   if (got) {
     // A second frame of this object for one SYNC: one node sends one. The first one stays.
-    if (acc.len == frame.len && std::memcmp(acc.data.data(), frame.data.data(), frame.len) == 0) {
+    if (acc.len == len && std::memcmp(acc.data.data(), bytes, len) == 0) {
       ++c.duplicate_tpdos;
       ++dc.duplicate_tpdos;
       return;
@@ -620,7 +688,18 @@ void SocketCanBus::handle(int i, const c4::CanFrame& frame, std::int64_t stamp_n
   const auto k = static_cast<std::size_t>(j);
   switch (info.kind) {
     case c4::FrameKind::kTpdo1:
-    case c4::FrameKind::kTpdo2: handleTpdo(i, j, frame, info.node, info.kind == c4::FrameKind::kTpdo1, stamp_ns, phase); return;
+    case c4::FrameKind::kTpdo2:
+      if (config_.layout == c4::BusLayout::kFdAggregate) {
+        // 180 + g is the interface's FD feedback; per-drive TPDOs are not this layout's.
+        if (info.kind == c4::FrameKind::kTpdo1 && info.node == fd_node_[static_cast<std::size_t>(i)]) {
+          handleFdFeedback(i, frame, stamp_ns, phase);
+        } else {
+          ++c.bad_frames;
+        }
+        return;
+      }
+      handleTpdo(i, j, frame, info.node, info.kind == c4::FrameKind::kTpdo1, stamp_ns, phase);
+      return;
     case c4::FrameKind::kEmcy: {
       c4::Emcy e;
       const c4::DecodeStatus st = c4::decodeEmcy(frame, info.node, e);
@@ -693,6 +772,16 @@ void SocketCanBus::publish(int j, std::int64_t realtime_now_ns) noexcept {
   d.torque_Nm = s.torque_Nm;
   d.torque_valid = s.torque_valid;
   d.statusword = s.statusword;
+  if (config_.layout == c4::BusLayout::kFdAggregate) {
+    // The FD feedback has no velocity: the position difference since the last published sample.
+    d.velocity_rad_s = has_published_counts_[k]
+                           ? c4::fdVelocityRadS(scale_[k], published_counts_[k], staged_counts_[k],
+                                                static_cast<std::int64_t>(sync_ - published_sync_[k]), config_.period_s)
+                           : 0.0;
+    published_counts_[k] = staged_counts_[k];
+    published_sync_[k] = sync_;
+    has_published_counts_[k] = true;
+  }
   ++d.sequence;
   rx_stamp_ns_[k] = staged_stamp_ns_[k];
   // From the kernel's receive stamp of TPDO1 (CLOCK_REALTIME, like the clock read here) to now.
@@ -719,13 +808,31 @@ CycleStatus SocketCanBus::cycle(const BusCommands& commands, BusFeedback& feedba
   if (config_.lockstep) resetAnswers();
   // 2. Each drive's RPDO1 from its command and its last statusword, then one SYNC per interface.
   c4::CanFrame f;
+  c4::FdCommand slots{};
   for (int j = 0; j < kMaxDrives; ++j) {
     const auto k = static_cast<std::size_t>(j);
     c4::Rpdo1 r;
     (void)commander_[k].command(commands.drive[k], published_.drive[k].statusword, scale_[k], r);
     last_cw_[k] = r.controlword;
+    if (config_.layout == c4::BusLayout::kFdAggregate) {
+      slots[k] = r;
+      continue;
+    }
     (void)c4::encodeRpdo1(config_.drives[k].node, r, f);
     (void)send(config_.drives[k].interface, f);
+  }
+  if (config_.layout == c4::BusLayout::kFdAggregate) {
+    // One FD command per interface with drives, each drive's slot filled (the others' slots are
+    // the power-on values: disable voltage, no torque, brake bit 0; their drives are elsewhere).
+    for (int i = 0; i < n_if_; ++i) {
+      if (fd_node_[static_cast<std::size_t>(i)] == 0) continue;
+      c4::FdCommand mine{};
+      for (int j = 0; j < kMaxDrives; ++j) {
+        if (config_.drives[static_cast<std::size_t>(j)].interface == i) mine[static_cast<std::size_t>(j)] = slots[static_cast<std::size_t>(j)];
+      }
+      (void)c4::encodeFdCommand(mine, f);
+      (void)send(i, f);
+    }
   }
   const std::int64_t now = nowNs(CLOCK_MONOTONIC);
   const bool heartbeat_due = now - last_master_hb_ns_ >= static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);

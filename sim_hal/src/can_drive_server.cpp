@@ -117,7 +117,11 @@ Cia402DriveSide::Cia402DriveSide(const Cia402DriveConfig& config) : config_(conf
       }
     }
   }
+  for (int j = hal::kMaxDrives - 1; j >= 0; --j) fd_producer_[config_.interface[static_cast<std::size_t>(j)]] = j;
   const BusTimeConfig& bt = config_.bus_time;
+  if (bt.enabled && config_.layout == c4::BusLayout::kFdAggregate) {
+    throw std::invalid_argument("cia402 drives: bus_time with layout fd_aggregate: the virtual wire times classic frames only");
+  }
   if (bt.enabled) {
     if (!(bt.period_s > 0.0) || !(bt.master_heartbeat_s >= 0.0) || !(bt.drive_heartbeat_s >= 0.0)) {
       throw std::invalid_argument("cia402 drives: bus_time: period_s > 0 and heartbeat periods >= 0 required");
@@ -126,7 +130,11 @@ Cia402DriveSide::Cia402DriveSide(const Cia402DriveConfig& config) : config_(conf
     c4::CanFrame f;
     (void)c4::encodeRpdo1(1, c4::Rpdo1{}, f);
     const std::uint8_t rpdo_len = f.len;
-    c4::encodeSync(f);
+    if (bt.sync_counter) {
+      (void)c4::encodeSync(1, f);
+    } else {
+      c4::encodeSync(f);
+    }
     const std::uint8_t sync_len = f.len;
     for (int i = 0; i < kMaxBusInterfaces; ++i) {
       const auto ii = static_cast<std::size_t>(i);
@@ -162,6 +170,8 @@ void Cia402DriveSide::reset(const hal::BusFeedback& sample) noexcept {
   state_.fill(PowerState::kSwitchOnDisabled);
   for (auto& h : hops_) h.fill(0);
   link_lost_syncs_.fill(-1);
+  hb_fault_.fill(false);
+  last_reset_bit_.fill(false);
   commands_ = {};
   sample_ = sample;
   for (int j = 0; j < hal::kMaxDrives; ++j) sent_error_[static_cast<std::size_t>(j)] = sample.drive[static_cast<std::size_t>(j)].error_code;
@@ -189,6 +199,23 @@ void Cia402DriveSide::resetDrive(int drive) noexcept {
   // "set brake" output on (0x60FE:01 bit 0), controlword 0 (disable voltage).
   rpdo_[k] = c4::Rpdo1{};
   rpdo_[k].digital_outputs = c4::kOutputBrake;
+  hb_fault_[k] = false;
+  last_reset_bit_[k] = false;
+}
+
+bool Cia402DriveSide::masterHeartbeatLost(int drive, c4::CanFrame& emcy) noexcept {
+  const auto k = static_cast<std::size_t>(drive);
+  if (hb_fault_[k]) return false;
+  hb_fault_[k] = true;
+  if (state_[k] != PowerState::kFault) ++hops_[k][static_cast<std::size_t>(PowerState::kFault)];
+  state_[k] = PowerState::kFault;
+  // Sent at once (an EMCY is event-driven), not at the next SYNC; register bit 4: communication.
+  c4::Emcy e;
+  e.error_code = kEmcyHeartbeatLost;
+  e.error_register = 0x11;
+  (void)c4::encodeEmcy(config_.nodes[k], e, emcy);
+  sent_error_[k] = kEmcyHeartbeatLost;
+  return true;
 }
 
 void Cia402DriveSide::loseLink(int drive) noexcept {
@@ -196,20 +223,25 @@ void Cia402DriveSide::loseLink(int drive) noexcept {
   if (n < 0) n = 0;
 }
 
-int Cia402DriveSide::framesOf(int j, Frames& out, int n) const noexcept {
+void Cia402DriveSide::objectsOf(int j, c4::Tpdo1& t1, c4::Tpdo2& t2) const noexcept {
   const auto k = static_cast<std::size_t>(j);
   const hal::DriveFeedback& fb = sample_.drive[k];
   const c4::DriveScale& sc = scale_[k];
   const double rad_per_count = 2.0 * 3.14159265358979323846 / sc.scaling().counts_per_rev;
-  c4::Tpdo1 t1;
   t1.statusword = statuswordOf(state_[k]);
   t1.position_counts = saturate<std::int32_t>(fb.position_rad / rad_per_count);
-  c4::Tpdo2 t2;
   std::int32_t v = 0;
   if (sc.velocityUnits(fb.velocity_rad_s, v) != c4::EncodeStatus::kOk) v = saturate<std::int32_t>(fb.velocity_rad_s / rad_per_count);
   t2.velocity = v;
   const double nm_per_permille = sc.torqueNm(1);
   t2.torque_permille = fb.torque_valid ? saturate<std::int16_t>(fb.torque_Nm / nm_per_permille) : 0;
+}
+
+int Cia402DriveSide::framesOf(int j, Frames& out, int n) const noexcept {
+  const auto k = static_cast<std::size_t>(j);
+  c4::Tpdo1 t1;
+  c4::Tpdo2 t2;
+  objectsOf(j, t1, t2);
   DriveFrame& a = out[static_cast<std::size_t>(n)];
   DriveFrame& b = out[static_cast<std::size_t>(n + 1)];
   (void)c4::encodeTpdo1(config_.nodes[k], t1, a.frame);
@@ -231,6 +263,11 @@ int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus
   for (int j = 0; j < hal::kMaxDrives; ++j) {
     const auto k = static_cast<std::size_t>(j);
     const c4::Rpdo1& r = rpdo_[k];
+    const bool reset_bit = (r.controlword & c4::controlword::kFaultResetBit) != 0;
+    const bool reset_edge = reset_bit && !last_reset_bit_[k];
+    last_reset_bit_[k] = reset_bit;
+    // The heartbeat fault is latched until a fault-reset edge (transition 15).
+    if (hb_fault_[k] && reset_edge) hb_fault_[k] = false;
     const PowerState before = state_[k];
     state_[k] = nextPowerState(before, r.controlword);
     if (state_[k] != before) ++hops_[k][static_cast<std::size_t>(state_[k])];
@@ -238,10 +275,12 @@ int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus
     cmd.enable = state_[k] == PowerState::kOperationEnabled;
     cmd.torque_Nm = scale_[k].torqueNm(r.target_torque_permille);
     cmd.brake = (r.digital_outputs & c4::kOutputBrake) != 0;
-    cmd.fault_reset = (r.controlword & c4::controlword::kFaultResetBit) != 0;
+    cmd.fault_reset = reset_bit;
     // A drive without its link holds the last RPDO, then its own link timeout: torque off, brake.
     int& lost = link_lost_syncs_[k];
     if (lost >= 0 && ++lost > link_timeout) cmd = hal::DriveCommand{0.0, false, false, true};
+    // The master's heartbeat lost: the fault reaction, whatever the RPDO asks (disabled, braked).
+    if (hb_fault_[k]) cmd = hal::DriveCommand{0.0, false, reset_bit, true};
   }
   // 2. Exactly one plant step (lockstep).
   std::array<std::uint32_t, hal::kMaxDrives> seq{};
@@ -251,29 +290,53 @@ int Cia402DriveSide::sync(SimulatedDrives& drives, Frames& out, hal::CycleStatus
   // of their own): the drive side's callers send the error frame / raise bus_off.
   if (drives.busOff()) status = hal::CycleStatus::kBusError;
   ++syncs_;
-  // 3. The new sample: fault latch into the state machine, EMCY on a change, TPDO1, TPDO2.
+  // 3. The new sample: fault latch into the state machine, EMCY on a change, TPDO1, TPDO2 (FD
+  // layout: one feedback frame per interface after the EMCYs).
+  const bool fd = config_.layout == c4::BusLayout::kFdAggregate;
+  std::array<bool, kMaxBusInterfaces> fd_fresh{true, true, true, true};
   int n = 0;
   for (int j = 0; j < hal::kMaxDrives; ++j) {
     const auto k = static_cast<std::size_t>(j);
     const hal::DriveFeedback& fb = sample_.drive[k];
-    if (hal::statusword::isFault(fb.statusword)) {
+    if (hal::statusword::isFault(fb.statusword) || hb_fault_[k]) {
       if (state_[k] != PowerState::kFault) ++hops_[k][static_cast<std::size_t>(PowerState::kFault)];
       state_[k] = PowerState::kFault;
     } else if (state_[k] == PowerState::kFault) {
       state_[k] = PowerState::kSwitchOnDisabled;  // 15: the reset edge cleared the latch
       ++hops_[k][static_cast<std::size_t>(state_[k])];
     }
-    if (fb.sequence == seq[k]) continue;  // a silent drive sends nothing
-    if (fb.error_code != sent_error_[k]) {
+    if (fb.sequence == seq[k]) {  // a silent drive sends nothing
+      fd_fresh[config_.interface[k]] = false;
+      continue;
+    }
+    const std::uint16_t error_code = hb_fault_[k] ? kEmcyHeartbeatLost : fb.error_code;
+    if (error_code != sent_error_[k]) {
       c4::Emcy e;
-      e.error_code = fb.error_code;
-      e.error_register = fb.error_code != 0 ? 0x01 : 0x00;
+      e.error_code = error_code;
+      e.error_register = error_code != 0 ? 0x01 : 0x00;
       DriveFrame& d = out[static_cast<std::size_t>(n++)];
       (void)c4::encodeEmcy(config_.nodes[k], e, d.frame);
       d.drive = j;
-      sent_error_[k] = fb.error_code;
+      sent_error_[k] = error_code;
     }
-    n = framesOf(j, out, n);
+    if (!fd) n = framesOf(j, out, n);
+  }
+  if (fd) {
+    for (int i = 0; i < kMaxBusInterfaces; ++i) {
+      const int g = fd_producer_[static_cast<std::size_t>(i)];
+      if (g < 0 || !fd_fresh[static_cast<std::size_t>(i)]) continue;
+      c4::FdFeedback axes{};
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        if (config_.interface[static_cast<std::size_t>(j)] != i) continue;
+        c4::Tpdo1 t1;
+        c4::Tpdo2 t2;
+        objectsOf(j, t1, t2);
+        axes[static_cast<std::size_t>(j)] = {t1.statusword, t1.position_counts, t2.torque_permille};
+      }
+      DriveFrame& d = out[static_cast<std::size_t>(n++)];
+      (void)c4::encodeFdFeedback(config_.nodes[static_cast<std::size_t>(g)], axes, d.frame);
+      d.drive = g;
+    }
   }
   return config_.bus_time.enabled && !setup ? applyBusTime(k_sync, out, n) : n;
 }
@@ -402,6 +465,7 @@ CanDriveServer::CanDriveServer(SimulatedDrives& drives, CanDriveServerConfig con
         f.push_back({c4::kCobRpdo1Base + config_.drives.nodes[static_cast<std::size_t>(j)], exact});
       }
     }
+    if (config_.drives.layout == c4::BusLayout::kFdAggregate) f.push_back({c4::kCobFdCommand, exact});
     f.push_back({c4::kCobHeartbeatBase, 0x780u | CAN_EFF_FLAG | CAN_RTR_FLAG});
     if (::setsockopt(p.fd, SOL_CAN_RAW, CAN_RAW_FILTER, f.data(), static_cast<socklen_t>(f.size() * sizeof(can_filter))) != 0) {
       fail("CAN_RAW_FILTER");
@@ -412,6 +476,12 @@ CanDriveServer::CanDriveServer(SimulatedDrives& drives, CanDriveServerConfig con
     if (::bind(p.fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) fail("bind");
     p.alive = true;
   }
+  if (!(config_.master_heartbeat_timeout_s >= 0.0)) {
+    closeAll();
+    throw std::invalid_argument("can drive server: master_heartbeat_timeout_s = " +
+                                std::to_string(config_.master_heartbeat_timeout_s) + ": >= 0 s allowed (0: not consumed)");
+  }
+  for (Port& p : ports_) p.master_hb = HeartbeatConsumer(static_cast<std::int64_t>(config_.master_heartbeat_timeout_s * 1e9));
   nmt_.fill(c4::NmtState::kBootUp);
   heartbeat_stopped_.fill(false);
   for (const FaultSpec& f : drives_.options().faults) {
@@ -450,16 +520,18 @@ void CanDriveServer::flush(int interface) noexcept {
     return;
   }
   // One sendmmsg for the whole batch: under UML every system call is a round trip to the host.
-  std::array<can_frame, kBatch> buf{};
+  std::array<canfd_frame, kBatch> buf{};
   std::array<iovec, kBatch> iov{};
   std::array<mmsghdr, kBatch> msg{};
   for (int i = 0; i < n; ++i) {
     const auto ii = static_cast<std::size_t>(i);
     const c4::CanFrame& f = p.out[ii];
     buf[ii].can_id = f.id;
-    buf[ii].len = std::min<std::uint8_t>(f.len, CAN_MAX_DLEN);
+    buf[ii].len = std::min<std::uint8_t>(f.len, f.fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN);
+    buf[ii].flags = f.fd ? f.flags : 0;
     std::memcpy(buf[ii].data, f.data.data(), buf[ii].len);
-    iov[ii] = {&buf[ii], sizeof(can_frame)};
+    // A classic frame is written as struct can_frame (CAN_MTU bytes), an FD frame as canfd_frame.
+    iov[ii] = {&buf[ii], f.fd ? sizeof(canfd_frame) : sizeof(can_frame)};
     msg[ii].msg_hdr.msg_iov = &iov[ii];
     msg[ii].msg_hdr.msg_iovlen = 1;
   }
@@ -582,6 +654,8 @@ void CanDriveServer::handleNmt(int i, const c4::CanFrame& frame) noexcept {
         queue(i, f);
         nmt_[k] = c4::NmtState::kPreOperational;
       }
+      // The consumers restart with the communication: armed again by the master's next heartbeat.
+      ports_[static_cast<std::size_t>(i)].master_hb.disarm();
       next_heartbeat_ns_ = monotonicNs() + static_cast<std::int64_t>(config_.heartbeat_period_s * 1e9);
       break;
     }
@@ -639,6 +713,18 @@ void CanDriveServer::handle(int i, const c4::CanFrame& frame) noexcept {
       }
       return;
     }
+    case c4::FrameKind::kFdCommand: {
+      c4::FdCommand cmd;
+      if (config_.drives.layout != c4::BusLayout::kFdAggregate || c4::decodeFdCommand(frame, cmd) != c4::DecodeStatus::kOk) break;
+      // Each drive of this interface maps its own slot (the others are dummy entries).
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        const auto k = static_cast<std::size_t>(j);
+        if (config_.drives.interface[k] != i || nmt_[k] != c4::NmtState::kOperational) continue;
+        side_.latchRpdo(j, cmd[k]);
+        ++counters_.rpdos;
+      }
+      return;
+    }
     case c4::FrameKind::kRpdo1: {
       const int j = side_.driveOf(i, info.node);
       c4::Rpdo1 r;
@@ -648,7 +734,14 @@ void CanDriveServer::handle(int i, const c4::CanFrame& frame) noexcept {
       ++counters_.rpdos;
       return;
     }
-    case c4::FrameKind::kHeartbeat: ++counters_.master_heartbeats; return;
+    case c4::FrameKind::kHeartbeat: {
+      c4::NmtState st{};
+      if (info.node != config_.master_node || c4::decodeHeartbeat(frame, info.node, st) != c4::DecodeStatus::kOk) break;
+      ++counters_.master_heartbeats;
+      // A boot-up is not a heartbeat: it does not arm the consumer (CiA 301).
+      if (st != c4::NmtState::kBootUp) ports_[static_cast<std::size_t>(i)].master_hb.heard(monotonicNs());
+      return;
+    }
     default: break;
   }
   ++counters_.bad_frames;
@@ -678,6 +771,27 @@ void CanDriveServer::releaseDelayed() noexcept {
     queue(config_.drives.interface[static_cast<std::size_t>(d.drive)], d.frame);
   }
   delayed_n_ = 0;
+}
+
+void CanDriveServer::checkMasterHeartbeat(std::int64_t now_ns) noexcept {
+  for (int i = 0; i < n_ports_; ++i) {
+    Port& p = ports_[static_cast<std::size_t>(i)];
+    if (!p.alive || !p.master_hb.expired(now_ns)) continue;
+    ++counters_.master_heartbeat_timeouts;
+    counters_.master_heartbeat_age_at_timeout_ns = p.master_hb.ageAtExpiry_ns();
+    counters_.syncs_at_master_heartbeat_timeout = counters_.syncs;
+    c4::CanFrame emcy;
+    for (int j = 0; j < hal::kMaxDrives; ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      if (config_.drives.interface[k] != i) continue;
+      // A stopped node (NMT stop) or one still booting has no power stage to react with.
+      if (nmt_[k] != c4::NmtState::kOperational && nmt_[k] != c4::NmtState::kPreOperational) continue;
+      if (!side_.masterHeartbeatLost(j, emcy)) continue;
+      ++counters_.heartbeat_fault_reactions;
+      queue(i, emcy);
+    }
+    flush(i);
+  }
 }
 
 bool CanDriveServer::roundComplete() const noexcept {
@@ -757,6 +871,10 @@ void CanDriveServer::syncRound() noexcept {
   const std::int64_t t = monotonicNs();
   if (last_sync_ns_ != 0) sync_interval_.add(t - last_sync_ns_);
   last_sync_ns_ = t;
+  // The consumer judged at the SYNC too, not only between reads: a SYNC that arrives after a
+  // silence longer than the consumer time finds the drives in their fault reaction, whatever
+  // the scheduling of this thread was.
+  checkMasterHeartbeat(t);
   const auto cycle = static_cast<std::int64_t>(drives_.cycleCount());  // the plant cycle this SYNC starts
   applyBusFaults(cycle);
   std::array<bool, kMaxBusInterfaces> going_down{};
@@ -833,6 +951,7 @@ bool CanDriveServer::serve(const std::atomic<bool>& stop) {
   next_heartbeat_ns_ = monotonicNs() + period_ns;
   while (!stop.load(std::memory_order_relaxed)) {
     const std::int64_t now = monotonicNs();
+    checkMasterHeartbeat(now);
     if (now >= next_heartbeat_ns_) {
       sendHeartbeats();
       next_heartbeat_ns_ = now + period_ns;
@@ -888,7 +1007,27 @@ void Cia402LoopbackBus::receive(int n) noexcept {
     if (j < 0) continue;
     const auto k = static_cast<std::size_t>(j);
     hal::DriveFeedback& fb = published_.drive[k];
-    if (info.kind == c4::FrameKind::kTpdo1) {
+    if (info.kind == c4::FrameKind::kTpdo1 && side_.config().layout == c4::BusLayout::kFdAggregate) {
+      // As the master: the interface's FD feedback, every drive on it, the velocity rebuilt.
+      const int itf = side_.config().interface[k];
+      c4::FdFeedback axes;
+      if (c4::decodeFdFeedback(f, info.node, axes) != c4::DecodeStatus::kOk) continue;
+      for (int d = 0; d < hal::kMaxDrives; ++d) {
+        const auto q = static_cast<std::size_t>(d);
+        if (side_.config().interface[q] != itf) continue;
+        hal::DriveFeedback& fd = published_.drive[q];
+        scale_[q].apply(axes[q], fd);
+        fd.velocity_rad_s = fd_has_counts_[q] ? c4::fdVelocityRadS(scale_[q], fd_counts_[q], axes[q].position_counts,
+                                                                    static_cast<std::int64_t>(rx_sync_ - fd_sync_[q]),
+                                                                    drives_.periodSeconds())
+                                              : 0.0;
+        fd_counts_[q] = axes[q].position_counts;
+        fd_sync_[q] = rx_sync_;
+        fd_has_counts_[q] = true;
+        got1_[q] = true;
+        got2_[q] = true;
+      }
+    } else if (info.kind == c4::FrameKind::kTpdo1) {
       got1_[k] = c4::decodeTpdo1(f, info.node, scale_[k], fb) == c4::DecodeStatus::kOk;
     } else if (info.kind == c4::FrameKind::kTpdo2) {
       got2_[k] = c4::decodeTpdo2(f, info.node, scale_[k], fb) == c4::DecodeStatus::kOk;
@@ -907,6 +1046,8 @@ void Cia402LoopbackBus::start(hal::BusFeedback& first) {
   published_ = {};
   got1_.fill(false);
   got2_.fill(false);
+  fd_has_counts_.fill(false);
+  rx_sync_ = 0;
   bus_off_ = false;
   event_count_ = 0;
   // The master's set-up SYNC (hal::SocketCanBus::start): the drives' first TPDOs answer it, and
@@ -935,16 +1076,38 @@ void Cia402LoopbackBus::start(hal::BusFeedback& first) {
 
 hal::CycleStatus Cia402LoopbackBus::cycle(const hal::BusCommands& commands, hal::BusFeedback& feedback) noexcept {
   c4::CanFrame f;
+  const bool fd = side_.config().layout == c4::BusLayout::kFdAggregate;
+  c4::FdCommand slots{};
   for (int j = 0; j < hal::kMaxDrives; ++j) {
     const auto k = static_cast<std::size_t>(j);
     c4::Rpdo1 r;
     (void)commander_[k].command(commands.drive[k], published_.drive[k].statusword, scale_[k], r);
+    if (fd) {
+      slots[k] = r;
+      continue;
+    }
     const std::uint8_t node = side_.config().nodes[k];
     c4::Rpdo1 wire;
     if (c4::encodeRpdo1(node, r, f) == c4::EncodeStatus::kOk && c4::decodeRpdo1(f, node, wire) == c4::DecodeStatus::kOk) {
       side_.latchRpdo(j, wire);
     }
   }
+  if (fd) {
+    // One FD command per interface, as the master sends it; each drive takes its slot.
+    for (int i = 0; i < kMaxBusInterfaces; ++i) {
+      if (side_.fdProducer(i) < 0) continue;
+      c4::FdCommand mine{};
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        if (side_.config().interface[static_cast<std::size_t>(j)] == i) mine[static_cast<std::size_t>(j)] = slots[static_cast<std::size_t>(j)];
+      }
+      c4::FdCommand wire;
+      if (c4::encodeFdCommand(mine, f) != c4::EncodeStatus::kOk || c4::decodeFdCommand(f, wire) != c4::DecodeStatus::kOk) continue;
+      for (int j = 0; j < hal::kMaxDrives; ++j) {
+        if (side_.config().interface[static_cast<std::size_t>(j)] == i) side_.latchRpdo(j, wire[static_cast<std::size_t>(j)]);
+      }
+    }
+  }
+  rx_sync_ = published_.cycle + 1;
   got1_.fill(false);
   got2_.fill(false);
   hal::CycleStatus status = hal::CycleStatus::kOk;

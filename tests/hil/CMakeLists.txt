@@ -154,3 +154,21 @@ add_test(NAME hil_fault_parity
 set_tests_properties(hil_fault_parity PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 600 RESOURCE_LOCK tdvdc_hil_vcan)
 add_test(NAME hil_bus_time COMMAND ${TDVDC_HIL_RUN} --vcan 3 --timeout 200 -- $<TARGET_FILE:bus_time_check> ${TDVDC_DATA_DIR}/runs)
 set_tests_properties(hil_bus_time PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 240 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# The drives consume the master's heartbeat: a stalled master, and one that cycles without its
+# heartbeat, are braked by the drives (EMCY 0x8130, Fault) until a fault reset; asserted in cycles
+# and frames (tests/hil/test_master_heartbeat.cpp, docs/socketcan.md). ~10 s in the guest.
+add_executable(test_master_heartbeat test_master_heartbeat.cpp)
+target_include_directories(test_master_heartbeat PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(test_master_heartbeat PRIVATE tdvdc_config sim_hal hal firmware Threads::Threads GTest::gtest_main tdvdc_warnings)
+target_compile_definitions(test_master_heartbeat PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
+add_test(NAME hil_master_heartbeat COMMAND ${TDVDC_HIL_RUN} --timeout 200 -- $<TARGET_FILE:test_master_heartbeat>)
+set_tests_properties(hil_master_heartbeat PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 240 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# The CAN FD aggregate layout: `tdvdc run` of docs/runs/paper_ur10_j5_vcan_fd.yaml against
+# `tdvdc drives` on vcan0 (MTU 72), 5000 lockstep cycles byte-identical to the in-process codec run
+# in the same layout; the SYNC counter on (sync_overflow 240) with 0 sync_counter_errors.
+add_test(NAME hil_run_over_vcan_fd
+         COMMAND ${TDVDC_HIL_RUN} --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan_fd.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan_fd.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan_fd 5000)
+set_tests_properties(hil_run_over_vcan_fd PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)

@@ -376,6 +376,12 @@ EncodeStatus encodeFdCommand(const FdCommand& slots, CanFrame& out) noexcept;
 DecodeStatus decodeFdCommand(const CanFrame& frame, FdCommand& out) noexcept;
 EncodeStatus encodeFdFeedback(std::uint8_t node, const FdFeedback& axes, CanFrame& out) noexcept;
 DecodeStatus decodeFdFeedback(const CanFrame& frame, std::uint8_t node, FdFeedback& out) noexcept;
+// The FD feedback has no velocity: the receiver rebuilds it from two positions `syncs` SYNCs apart
+// (position difference in counts, exact in 64 bits, over syncs * period_s). 0 when syncs <= 0 (no
+// previous position). The master and the in-process codec bus use this one expression, so that
+// both give the same bits.
+[[nodiscard]] double fdVelocityRadS(const DriveScale& scale, std::int32_t previous_counts, std::int32_t counts,
+                                    std::int64_t syncs, double period_s) noexcept;
 
 // ---------------------------------------------------------------------------------------------
 // Master side, one drive: DriveCommand + latest statusword -> RPDO1 payload

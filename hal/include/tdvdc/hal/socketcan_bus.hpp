@@ -26,7 +26,7 @@ inline constexpr int kMaxCanInterfaces = 4;
 
 struct SocketCanInterface {
   std::string name = "can0";  // e.g. "can0", "vcan0"
-  bool fd = false;            // CAN_RAW_FD_FRAMES (frames sent stay classic: BusLayout::kClassic)
+  bool fd = false;            // CAN_RAW_FD_FRAMES (needed by BusLayout::kFdAggregate)
 };
 
 struct SocketCanDrive {
@@ -68,6 +68,11 @@ struct SocketCanConfig {
   // (a gap is a lost SYNC); the TPDOs do not carry it: which SYNC a TPDO answers the master knows
   // from the order (docs/socketcan.md, "Late replies").
   int sync_overflow = 0;
+  // kClassic: per drive RPDO1 / TPDO1 / TPDO2. kFdAggregate (docs/protocol.md, "CAN FD layout";
+  // every interface with drives must be `fd`): per interface and cycle one FD command frame 200
+  // (slot j = drive j) and one FD feedback frame 180 + g from the interface's first drive's node g
+  // (axis j = drive j; no velocity: rebuilt from the positions, cia402::fdVelocityRadS).
+  cia402::BusLayout layout = cia402::BusLayout::kClassic;
 
   SocketCanConfig();
 };
@@ -232,6 +237,13 @@ class SocketCanBus final : public DriveBus {
   void handle(int i, const cia402::CanFrame& frame, std::int64_t stamp_ns, Phase phase) noexcept;
   void handleTpdo(int i, int j, const cia402::CanFrame& frame, std::uint8_t node, bool one, std::int64_t stamp_ns,
                   Phase phase) noexcept;
+  // FD layout: the feedback frame of interface i, one object per drive on it.
+  void handleFdFeedback(int i, const cia402::CanFrame& frame, std::int64_t stamp_ns, Phase phase) noexcept;
+  // One object (TPDO1 or TPDO2; an FD axis counts as both) of drive j with its bytes: late,
+  // duplicate, conflicting or accepted (then `apply` scales it into the staging copy).
+  template <typename Apply>
+  void takeObject(int i, int j, bool one, const std::uint8_t* bytes, std::uint8_t len, std::int64_t stamp_ns, Phase phase,
+                  const Apply& apply) noexcept;
   void handleErrorFrame(int i, const cia402::CanFrame& frame) noexcept;
   // Fault events: on joint j; on every joint of interface i.
   void raise(fw::FaultCode code, int j) noexcept;
@@ -282,6 +294,13 @@ class SocketCanBus final : public DriveBus {
   std::array<DriveFeedback, kMaxDrives> staged_{};
   std::array<std::int64_t, kMaxDrives> staged_stamp_ns_{};
   std::array<bool, kMaxDrives> withheld_{};
+  // FD layout: the producer node of each interface's feedback frame; per drive the staged and the
+  // last published position [counts] and the SYNC it answered (the velocity is rebuilt from them).
+  std::array<std::uint8_t, kMaxCanInterfaces> fd_node_{};
+  std::array<std::int32_t, kMaxDrives> staged_counts_{};
+  std::array<std::int32_t, kMaxDrives> published_counts_{};
+  std::array<std::uint64_t, kMaxDrives> published_sync_{};
+  std::array<bool, kMaxDrives> has_published_counts_{};
   // Lockstep: drive j's TPDO1 / TPDO2 of the previous SYNC did not come in its wait (the drive
   // was expected to answer). Its first frame of that object in this cycle may be that late reply:
   // the wait then wants a second one, and only at the timeout takes a single one as this SYNC's.

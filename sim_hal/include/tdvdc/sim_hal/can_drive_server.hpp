@@ -44,6 +44,7 @@ struct BusTimeConfig {
   double master_heartbeat_s = 0.1;  // 0: none
   double drive_heartbeat_s = 0.1;   // each drive's; 0: none
   std::array<std::uint32_t, kMaxBusInterfaces> bitrate_bps{};  // nominal bit/s of each interface used
+  bool sync_counter = false;  // the SYNC carries the counter (0x1019 != 0): 1 byte, 10 bits more
 };
 
 struct Cia402DriveConfig {
@@ -53,6 +54,11 @@ struct Cia402DriveConfig {
   // Interface index of drive j (0..kMaxBusInterfaces-1). Default 0.
   std::array<std::uint8_t, hal::kMaxDrives> interface{};
   BusTimeConfig bus_time{};
+  // kFdAggregate (docs/protocol.md, "CAN FD layout"): the drives of an interface take their RPDO
+  // from the FD command 200 (slot j = drive j) and answer with one FD feedback 180 + g, g the node
+  // of the interface's first drive (a multi-axis node), axis j = drive j, once every drive of the
+  // interface has a new sample (a silent drive silences its interface's frame). Not with bus time.
+  hal::cia402::BusLayout layout = hal::cia402::BusLayout::kClassic;
 };
 
 // The statusword a drive in `state` reports (voltage-enabled bit set where the voltage is on):
@@ -63,6 +69,41 @@ struct Cia402DriveConfig {
 // commands, CiA 402 transitions 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 16). Fault and fault reaction
 // are left to the caller (the simulated drive's fault latch decides them).
 [[nodiscard]] hal::cia402::PowerState nextPowerState(hal::cia402::PowerState state, std::uint16_t controlword) noexcept;
+
+// The EMCY error code of a drive whose master's heartbeat timed out (CiA 301 0x8130, "life guard
+// error or heartbeat error"; docs/protocol.md, "Heartbeat and boot-up").
+inline constexpr std::uint16_t kEmcyHeartbeatLost = 0x8130;
+
+// The consumer of one producer's heartbeat (CiA 301 0x1016): armed by the first heartbeat heard
+// (not by a boot-up), expired once the last one is older than the consumer time, once per silence
+// (re-armed by the next heartbeat). Times in ns on any one clock; consumer time 0: not consumed.
+class HeartbeatConsumer {
+ public:
+  explicit HeartbeatConsumer(std::int64_t consumer_time_ns = 0) noexcept : timeout_ns_(consumer_time_ns) {}
+  void heard(std::int64_t now_ns) noexcept {
+    last_ns_ = now_ns;
+    armed_ = timeout_ns_ > 0;
+  }
+  // Not armed again until the next heartbeat (NMT reset: the consumer waits for the first one).
+  void disarm() noexcept { armed_ = false; }
+  // True exactly once per silence: at the first call with now - last heartbeat > consumer time.
+  [[nodiscard]] bool expired(std::int64_t now_ns) noexcept {
+    if (!armed_ || now_ns - last_ns_ <= timeout_ns_) return false;
+    armed_ = false;
+    age_at_expiry_ns_ = now_ns - last_ns_;
+    return true;
+  }
+  [[nodiscard]] bool armed() const noexcept { return armed_; }
+  // How old the last heartbeat was when the consumer expired (the consumer time plus the lag of
+  // whoever calls expired()); 0 before the first expiry.
+  [[nodiscard]] std::int64_t ageAtExpiry_ns() const noexcept { return age_at_expiry_ns_; }
+
+ private:
+  std::int64_t timeout_ns_ = 0;
+  std::int64_t last_ns_ = 0;
+  std::int64_t age_at_expiry_ns_ = 0;
+  bool armed_ = false;
+};
 
 // One frame of the drive side, with the drive (0..5) that sends it.
 struct DriveFrame {
@@ -86,6 +127,8 @@ class Cia402DriveSide {
   void latchRpdo(int drive, const hal::cia402::Rpdo1& rpdo) noexcept { rpdo_[static_cast<std::size_t>(drive)] = rpdo; }
   // Drive j with `node` on interface `interface`, -1 if none.
   [[nodiscard]] int driveOf(int interface, std::uint8_t node) const noexcept;
+  // FD layout: the drive whose node sends interface i's feedback frame (its first drive), -1 if none.
+  [[nodiscard]] int fdProducer(int interface) const noexcept { return fd_producer_[static_cast<std::size_t>(interface)]; }
   // A SYNC: each drive's state machine from its latched controlword; torque, brake, fault reset
   // into hal::BusCommands (enable only in operation enabled); ONE SimulatedDrives::cycle; then per
   // drive that produced a new sample: EMCY (on a change of its error code), TPDO1, TPDO2; in
@@ -103,6 +146,17 @@ class Cia402DriveSide {
   // The drive's link is gone (its interface is down): it holds its last RPDO for the simulated
   // drives' drive_silent_timeout_cycles SYNCs, then zero torque and brake (its own link timeout).
   void loseLink(int drive) noexcept;
+  // The master's heartbeat timed out (0x1016 consumer, 0x6007 abort connection option = fault):
+  // the drive's fault reaction. From the next SYNC on it is in Fault (statusword 0x0008), torque
+  // off, disabled, its brake applied, whatever the RPDO says, until a fault-reset edge (controlword
+  // bit 7 0 -> 1), which takes it to switch on disabled (transition 15) and sends EMCY 0x0000.
+  // Writes the EMCY (kEmcyHeartbeatLost) the drive sends at once into `emcy` and returns true; false
+  // (nothing written) when the drive is in that fault already.
+  bool masterHeartbeatLost(int drive, hal::cia402::CanFrame& emcy) noexcept;
+  [[nodiscard]] bool heartbeatFault(int drive) const noexcept { return hb_fault_[static_cast<std::size_t>(drive)]; }
+  // What the last SYNC applied to the simulated drives (after the state machine and any fault
+  // reaction).
+  [[nodiscard]] const hal::BusCommands& lastCommands() const noexcept { return commands_; }
 
   [[nodiscard]] hal::cia402::PowerState state(int drive) const noexcept { return state_[static_cast<std::size_t>(drive)]; }
   [[nodiscard]] std::uint64_t syncs() const noexcept { return syncs_; }
@@ -118,6 +172,8 @@ class Cia402DriveSide {
 
  private:
   int framesOf(int drive, Frames& out, int n) const noexcept;
+  // Drive j's sample as the objects carry it (statusword, position, velocity, torque).
+  void objectsOf(int drive, hal::cia402::Tpdo1& t1, hal::cia402::Tpdo2& t2) const noexcept;
   // Bus-time mode: drops the frames of out[0..n) that miss SYNC k's window; returns the new count.
   int applyBusTime(std::uint64_t k, Frames& out, int n) noexcept;
 
@@ -128,6 +184,9 @@ class Cia402DriveSide {
   std::array<std::uint16_t, hal::kMaxDrives> sent_error_{};
   std::array<std::array<std::uint32_t, 9>, hal::kMaxDrives> hops_{};
   std::array<int, hal::kMaxDrives> link_lost_syncs_{};  // -1: link up; else SYNCs since it was lost
+  std::array<bool, hal::kMaxDrives> hb_fault_{};        // the master's heartbeat lost: latched
+  std::array<bool, hal::kMaxDrives> last_reset_bit_{};  // controlword bit 7 at the last SYNC (edge)
+  std::array<int, kMaxBusInterfaces> fd_producer_{-1, -1, -1, -1};
   hal::BusCommands commands_{};
   hal::BusFeedback sample_{};
   std::uint64_t syncs_ = 0;      // every SYNC (= plant steps), the set-up SYNC included
@@ -144,7 +203,7 @@ class Cia402DriveSide {
 
 struct CanDriveInterface {
   std::string name = "vcan0";
-  bool fd = false;  // CAN_RAW_FD_FRAMES on the socket (frames stay classic)
+  bool fd = false;  // CAN_RAW_FD_FRAMES on the socket (needed by the FD layout)
 };
 
 // Test hook: drive `drive`'s answers (EMCY, TPDO1, TPDO2) to SYNC round `sync` (0: the master's
@@ -178,6 +237,12 @@ struct CanDriveServerConfig {
   // Either way a SYNC that does not fit is counted (sync_counter_errors) and served.
   std::uint8_t sync_overflow = 0;
   std::vector<CanReplyDelay> reply_delays{};
+  // The drives' consumer of the master's heartbeat (0x1016, wall clock like the producer): a drive
+  // that has heard the master's heartbeat (700 + master_node) on its interface and then hears none
+  // for longer than this takes its fault reaction (Cia402DriveSide::masterHeartbeatLost: EMCY
+  // 0x8130, Fault, brake) until a fault reset. 0: not consumed (CiA 301: consumer time 0).
+  double master_heartbeat_timeout_s = 0.0;
+  std::uint8_t master_node = 0x7F;
 };
 
 struct CanDriveServerCounters {
@@ -203,6 +268,12 @@ struct CanDriveServerCounters {
   std::uint64_t sync_counter_errors = 0;
   std::uint8_t last_sync_counter = 0;
   std::uint64_t delayed_frames = 0;  // answers held by reply_delays
+  // The master's heartbeat consumer: expiries (per interface) and the drives that took the fault
+  // reaction (each once per silence); how old the master's last heartbeat was at the last expiry.
+  std::uint64_t master_heartbeat_timeouts = 0;
+  std::uint64_t heartbeat_fault_reactions = 0;
+  std::int64_t master_heartbeat_age_at_timeout_ns = 0;
+  std::uint64_t syncs_at_master_heartbeat_timeout = 0;  // SYNC rounds served when it last expired
 };
 
 class CanDriveServer {
@@ -241,6 +312,7 @@ class CanDriveServer {
     bool set_down = false;   // we set it down (link_down): set it up again at the end
     bool sync_pending = false;
     std::uint8_t last_sync_counter = 0;  // 0: none since NMT start (the next is 1)
+    HeartbeatConsumer master_hb{};       // the master's heartbeat on this interface
     // Frames read after this round's SYNC, handled once the round is done.
     std::array<hal::cia402::CanFrame, kBatch> held{};
     int held_n = 0;
@@ -262,6 +334,8 @@ class CanDriveServer {
   [[nodiscard]] bool roundComplete() const noexcept;
   void checkSyncCounter(Port& p, const hal::cia402::Sync& s) noexcept;
   void releaseDelayed() noexcept;
+  // The master's heartbeat consumers: the fault reaction on each interface whose consumer expired.
+  void checkMasterHeartbeat(std::int64_t now_ns) noexcept;
   void syncRound() noexcept;
   void applyBusFaults(std::int64_t cycle) noexcept;
   void setLinkDown(int interface) noexcept;
@@ -328,6 +402,11 @@ class Cia402LoopbackBus final : public hal::DriveBus {
   hal::BusFeedback published_{};
   std::array<bool, hal::kMaxDrives> got1_{};
   std::array<bool, hal::kMaxDrives> got2_{};
+  // FD layout: the velocity rebuilt as the master does (the last position, its SYNC; this SYNC).
+  std::array<std::int32_t, hal::kMaxDrives> fd_counts_{};
+  std::array<std::uint64_t, hal::kMaxDrives> fd_sync_{};
+  std::array<bool, hal::kMaxDrives> fd_has_counts_{};
+  std::uint64_t rx_sync_ = 0;
   bool bus_off_ = false;  // in a bus-off outage (raised; re-armed by the next answer)
   std::array<fw::FaultEvent, hal::kMaxDrives> events_{};
   int event_count_ = 0;

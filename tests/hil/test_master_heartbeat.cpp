@@ -1,0 +1,194 @@
+// HIL: the drives consume the master's heartbeat (issue 11: "the firmware produces and the drives
+// consume, and on timeout they brake"). hal::SocketCanBus against sim::CanDriveServer (a thread on
+// its own socket) over vcan0, lockstep. The master stalls (its loop sleeps: no SYNC, no heartbeat),
+// or keeps cycling without its heartbeat; the drives take their fault reaction (EMCY 0x8130, Fault,
+// disabled, braked) and stay so until a fault reset. Asserted in cycles and frames: which SYNC the
+// fault reaction is in, what the TPDOs say, that the braked joints stand still; never how long
+// anything took (the consumer itself is a wall-clock timer, as on a drive). docs/socketcan.md.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <thread>
+
+#include "lockstep_fixture.hpp"
+#include "socketcan_test_util.hpp"
+#include "tdvdc/hal/socketcan_bus.hpp"
+#include "tdvdc/sim_hal/can_drive_server.hpp"
+#include "test_support.hpp"
+
+namespace tdvdc {
+namespace {
+
+namespace c4 = hal::cia402;
+using test::driveConfig;
+
+constexpr double kConsumer_s = 0.5;  // the drives' 0x1016 for the master's heartbeat (producer 0.1 s)
+
+hal::SocketCanConfig masterConfig(const sim::Cia402DriveConfig& d) {
+  hal::SocketCanConfig c;
+  c.interfaces = {hal::SocketCanInterface{"vcan0", false}};
+  for (std::size_t j = 0; j < 6; ++j) {
+    c.drives[j].node = d.nodes[j];
+    c.drives[j].scaling = d.scaling[j];
+  }
+  c.reply_timeout_s = 0.2;
+  c.boot_timeout_s = 5.0;
+  c.heartbeat_period_s = 0.1;
+  c.heartbeat_timeout_s = 5.0;  // the master's own consumer: not what this test is about
+  c.sync_overflow = 240;
+  return c;
+}
+
+sim::CanDriveServerConfig serverConfig(const sim::Cia402DriveConfig& d) {
+  sim::CanDriveServerConfig s{"vcan0", false, d, 0.1};
+  s.master_heartbeat_timeout_s = kConsumer_s;
+  s.sync_overflow = 240;
+  return s;
+}
+
+bool inState(const hal::DriveFeedback& d, c4::PowerState s) { return c4::powerState(d.statusword) == s; }
+
+class MasterHeartbeat : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string why = tdvdc_hil::why_no_vcan("vcan0");
+    ASSERT_EQ(why, "") << why;
+  }
+};
+
+TEST_F(MasterHeartbeat, AStalledMasterIsBrakedByTheDrivesAtTheFirstSyncAfterTheSilenceUntilAFaultReset) {
+  const sim::Cia402DriveConfig dcfg = driveConfig();
+  sim::SimOptions o = sim::SimOptions::ideal();
+  o.transport_delay_cycles = 1;
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  drives.setInitialState(test::loadedPose(), fw::JointVec::Zero());
+  sim::CanDriveServer server(drives, serverConfig(dcfg));
+  std::atomic<bool> stop{false};
+  std::thread th([&] { (void)server.serve(stop); });
+
+  hal::SocketCanBus bus(masterConfig(dcfg));
+  hal::BusFeedback fb;
+  bus.start(fb);
+  hal::BusCommands cmd;
+  for (auto& d : cmd.drive) d.enable = true;  // torque 0: the arm sags under gravity, enabled
+  constexpr int kBefore = 100;
+  for (int k = 0; k < kBefore; ++k) ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk) << k;
+  for (int j = 0; j < 6; ++j) {
+    ASSERT_TRUE(inState(fb.drive[static_cast<std::size_t>(j)], c4::PowerState::kOperationEnabled)) << j;
+    ASSERT_EQ(fb.drive[static_cast<std::size_t>(j)].error_code, 0) << j;
+  }
+
+  // The master's loop stalls for three consumer times: no SYNC, no heartbeat.
+  std::this_thread::sleep_for(std::chrono::duration<double>(3 * kConsumer_s));
+
+  // The first cycle after the silence: the EMCY came before this SYNC's TPDO1, and the TPDO1 says
+  // Fault: the fault reaction is in force at the first SYNC, not one SYNC of torque later.
+  ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk);
+  for (int j = 0; j < 6; ++j) {
+    const hal::DriveFeedback& d = fb.drive[static_cast<std::size_t>(j)];
+    EXPECT_EQ(d.statusword, 0x0008) << j;
+    EXPECT_EQ(d.error_code, sim::kEmcyHeartbeatLost) << j;
+  }
+  // Enable is still commanded (and the master's heartbeat is back): the drives stay in Fault, the
+  // brake bites (10 ms = 100 cycles) and holds.
+  constexpr int kFault = 300;
+  hal::BusFeedback prev = fb;
+  double last_motion_rad = 0.0;
+  for (int k = 0; k < kFault; ++k) {
+    ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk) << k;
+    for (int j = 0; j < 6; ++j) {
+      const auto q = static_cast<std::size_t>(j);
+      ASSERT_EQ(fb.drive[q].statusword, 0x0008) << "cycle " << k << " drive " << j;
+      ASSERT_EQ(fb.drive[q].error_code, sim::kEmcyHeartbeatLost);
+      if (k >= kFault - 50) last_motion_rad = std::max(last_motion_rad, std::abs(fb.drive[q].position_rad - prev.drive[q].position_rad));
+    }
+    prev = fb;
+  }
+  std::printf("largest joint motion per cycle over the last 50 braked cycles: %.3g rad\n", last_motion_rad);
+  EXPECT_LT(last_motion_rad, 1e-5) << "the braked joints stand still";
+
+  // A fault reset: the edge takes every drive to switch on disabled (EMCY 0000), then the enable
+  // handshake runs again.
+  for (auto& d : cmd.drive) d.fault_reset = true;
+  int cleared_at = -1;
+  for (int k = 0; k < 10 && cleared_at < 0; ++k) {
+    ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk);
+    bool all = true;
+    for (const auto& d : fb.drive) all = all && !hal::statusword::isFault(d.statusword) && d.error_code == 0;
+    if (all) cleared_at = k;
+  }
+  ASSERT_GE(cleared_at, 0) << "the fault reset did not clear the drives";
+  for (auto& d : cmd.drive) d.fault_reset = false;
+  bool enabled = false;
+  for (int k = 0; k < 10 && !enabled; ++k) {
+    ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk);
+    enabled = true;
+    for (const auto& d : fb.drive) enabled = enabled && inState(d, c4::PowerState::kOperationEnabled);
+  }
+  EXPECT_TRUE(enabled) << "enabled again after the reset";
+
+  stop = true;
+  th.join();
+  const sim::CanDriveServerCounters& c = server.counters();
+  EXPECT_EQ(c.master_heartbeat_timeouts, 1u);
+  EXPECT_EQ(c.heartbeat_fault_reactions, 6u);
+  // It expired during the stall: after the set-up SYNC and the kBefore cycles' SYNCs, before the next.
+  EXPECT_EQ(c.syncs_at_master_heartbeat_timeout, 1u + kBefore);
+  EXPECT_EQ(c.sync_counter_errors, 0u);
+  EXPECT_EQ(c.syncs, bus.stats().cycles + 1);
+  std::printf("master heartbeat age at the drives' timeout %.3f s (consumer %.3f s, producer 0.1 s); the fault "
+              "reset cleared the drives %d cycle(s) after it was asked for\n",
+              static_cast<double>(c.master_heartbeat_age_at_timeout_ns) * 1e-9, kConsumer_s, cleared_at + 1);
+  EXPECT_GT(c.master_heartbeat_age_at_timeout_ns, static_cast<std::int64_t>(kConsumer_s * 1e9));
+}
+
+TEST_F(MasterHeartbeat, AMasterThatCyclesWithoutItsHeartbeatIsBrakedTooAllDrivesInOneSync) {
+  const sim::Cia402DriveConfig dcfg = driveConfig();
+  sim::SimOptions o = sim::SimOptions::ideal();
+  o.transport_delay_cycles = 1;
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  drives.setInitialState(test::loadedPose(), fw::JointVec::Zero());
+  sim::CanDriveServer server(drives, serverConfig(dcfg));
+  std::atomic<bool> stop{false};
+  std::thread th([&] { (void)server.serve(stop); });
+  hal::SocketCanConfig mc = masterConfig(dcfg);
+  mc.heartbeat_period_s = 1000.0;  // start()'s two heartbeats, then none: SYNCs and RPDOs go on
+  hal::SocketCanBus bus(mc);
+  hal::BusFeedback fb;
+  bus.start(fb);
+  hal::BusCommands cmd;
+  for (auto& d : cmd.drive) d.enable = true;
+  // Bounded in cycles, not in time: ends at the first cycle whose feedback shows the fault.
+  int fault_at = -1;
+  for (int k = 0; k < 200000 && fault_at < 0; ++k) {
+    ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk) << k;
+    int faulted = 0;
+    for (const auto& d : fb.drive) faulted += hal::statusword::isFault(d.statusword) ? 1 : 0;
+    if (faulted > 0) {
+      fault_at = k;
+      EXPECT_EQ(faulted, 6) << "one consumer per interface: every drive in the same SYNC";
+      for (const auto& d : fb.drive) EXPECT_EQ(d.error_code, sim::kEmcyHeartbeatLost);
+    } else {
+      for (const auto& d : fb.drive) ASSERT_EQ(d.error_code, 0) << k;
+    }
+  }
+  ASSERT_GE(fault_at, 0) << "no fault reaction in 200000 cycles without the master's heartbeat";
+  for (int k = 0; k < 50; ++k) {
+    ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk);
+    for (const auto& d : fb.drive) ASSERT_EQ(d.statusword, 0x0008) << "latched, cycle " << k;
+  }
+  stop = true;
+  th.join();
+  EXPECT_EQ(server.counters().master_heartbeat_timeouts, 1u);
+  EXPECT_EQ(server.counters().heartbeat_fault_reactions, 6u);
+  EXPECT_EQ(server.counters().syncs_at_master_heartbeat_timeout, static_cast<std::uint64_t>(fault_at) + 1)
+      << "expired after the SYNC of cycle fault_at - 1: the fault is in cycle fault_at's answer";
+  std::printf("without the master's heartbeat the drives braked in cycle %d (heartbeat age %.3f s at the timeout, consumer %.3f s)\n",
+              fault_at, static_cast<double>(server.counters().master_heartbeat_age_at_timeout_ns) * 1e-9, kConsumer_s);
+}
+
+}  // namespace
+}  // namespace tdvdc
