@@ -166,9 +166,10 @@ add_test(NAME hil_master_heartbeat COMMAND ${TDVDC_HIL_RUN} --timeout 200 -- $<T
 set_tests_properties(hil_master_heartbeat PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 240 RESOURCE_LOCK tdvdc_hil_vcan)
 
 # The CAN FD aggregate layout: `tdvdc run` of docs/runs/paper_ur10_j5_vcan_fd.yaml against
-# `tdvdc drives` on vcan0 (MTU 72), 5000 lockstep cycles byte-identical to the in-process codec run
-# in the same layout; the SYNC counter on (sync_overflow 240) with 0 sync_counter_errors.
+# `tdvdc drives` on vcan0 (MTU 72), 21000 lockstep cycles (past joint 5's fault at 2 s; ~25 s in
+# the guest) byte-identical to the in-process codec run in the same layout; the SYNC counter on
+# (sync_overflow 240) with 0 sync_counter_errors.
 add_test(NAME hil_run_over_vcan_fd
          COMMAND ${TDVDC_HIL_RUN} --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan_fd.sh $<TARGET_FILE:tdvdc>
-                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan_fd.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan_fd 5000)
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan_fd.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan_fd 21000)
 set_tests_properties(hil_run_over_vcan_fd PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)

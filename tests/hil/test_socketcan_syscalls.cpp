@@ -146,6 +146,13 @@ sim::Cia402DriveConfig driveConfig() {
 
 // The child: the master. Never returns (exit_group, no atexit handlers, no destructors: the
 // filter would trap munmap / close).
+// The layout under test (set before the fork; the child inherits it).
+c4::BusLayout g_layout = c4::BusLayout::kClassic;
+// Per cycle: frames the master sends besides its heartbeat (6 RPDO1 + SYNC, or FD command +
+// SYNC) and the answers it reads (TPDO1 + TPDO2 per drive, or one FD feedback).
+long framesOutPerCycle() { return g_layout == c4::BusLayout::kFdAggregate ? 2L : 7L; }
+long framesInPerCycle() { return g_layout == c4::BusLayout::kFdAggregate ? 1L : 12L; }
+
 [[noreturn]] void runMaster(volatile Shared* s, int ready_fd, const sim::Cia402DriveConfig& dcfg, const fw::JointVec& g) {
   g_shared = s;
   const auto setupFail = [&](const char* what) {
@@ -156,7 +163,8 @@ sim::Cia402DriveConfig driveConfig() {
   char byte = 0;
   if (read(ready_fd, &byte, 1) != 1 || byte != 'r') setupFail("the drive server did not come up");
   hal::SocketCanConfig mc;
-  mc.interfaces = {hal::SocketCanInterface{"vcan0", false}};
+  mc.interfaces = {hal::SocketCanInterface{"vcan0", g_layout == c4::BusLayout::kFdAggregate}};
+  mc.layout = g_layout;
   for (std::size_t j = 0; j < 6; ++j) {
     mc.drives[j].node = dcfg.nodes[j];
     mc.drives[j].scaling = dcfg.scaling[j];
@@ -215,14 +223,15 @@ sim::Cia402DriveConfig driveConfig() {
   s->tx_dropped = static_cast<long>(after.tx_dropped - before.tx_dropped);
   s->bad_frames = static_cast<long>(after.bad_frames - before.bad_frames);
   s->rx_late = static_cast<long>(after.rx_late - before.rx_late);
-  s->master_heartbeats = s->frames_sent - 7L * kCycles;
+  s->master_heartbeats = s->frames_sent - framesOutPerCycle() * kCycles;
   s->saw_fault = saw_fault;
   s->saw_reenabled = saw_reenabled;
   syscall(SYS_exit_group, 0);
   __builtin_unreachable();
 }
 
-TEST(SocketCanSyscalls, CycleMakesOnlySendReceivePollCallsAndAllocatesNothing) {
+void checkCycle(c4::BusLayout layout) {
+  g_layout = layout;
   const std::string why = tdvdc_hil::why_no_vcan("vcan0");
   ASSERT_EQ(why, "") << why;
   const int clock_syscall = clockGettimeIsSyscall();
@@ -234,7 +243,8 @@ TEST(SocketCanSyscalls, CycleMakesOnlySendReceivePollCallsAndAllocatesNothing) {
   const fw::Chain chain = fw::makeChain(model);
   fw::JointVec g;
   fw::gravityTorques(chain, test::loadedPose(), g);
-  const sim::Cia402DriveConfig dcfg = driveConfig();
+  sim::Cia402DriveConfig dcfg = driveConfig();
+  dcfg.layout = layout;
 
   auto* s = static_cast<Shared*>(sharedPage());
   ASSERT_NE(s, nullptr);
@@ -263,7 +273,7 @@ TEST(SocketCanSyscalls, CycleMakesOnlySendReceivePollCallsAndAllocatesNothing) {
   o.faults.push_back(trip);
   sim::SimulatedDrives drives(model, o);
   drives.setInitialState(test::loadedPose(), fw::JointVec::Zero());
-  sim::CanDriveServerConfig sc{"vcan0", false, dcfg, kDriveHeartbeat_s};
+  sim::CanDriveServerConfig sc{"vcan0", layout == c4::BusLayout::kFdAggregate, dcfg, kDriveHeartbeat_s};
   sim::CanDriveServer server(drives, sc);
   std::atomic<bool> stop{false};
   bool served = false;
@@ -297,12 +307,20 @@ TEST(SocketCanSyscalls, CycleMakesOnlySendReceivePollCallsAndAllocatesNothing) {
   EXPECT_EQ(s->saw_fault, 1);
   EXPECT_EQ(s->saw_reenabled, 1) << "drive 2 back in operation enabled after the fault-reset edge";
   EXPECT_EQ(s->tx_dropped + s->bad_frames + s->rx_late, 0);
-  EXPECT_EQ(s->frames_received, 12L * kCycles + s->emcy + s->heartbeats_rx);
-  std::printf("under the filter: %d cycles, %ld frames sent (%ld master heartbeats), %ld received (%ld drive "
+  EXPECT_EQ(s->frames_received, framesInPerCycle() * kCycles + s->emcy + s->heartbeats_rx);
+  std::printf("layout %s, under the filter: %d cycles, %ld frames sent (%ld master heartbeats), %ld received (%ld drive "
               "heartbeats, %ld EMCY), %ld allocations; drive server: %llu SYNCs\n",
-              kCycles, s->frames_sent, s->master_heartbeats, s->frames_received, s->heartbeats_rx, s->emcy,
+              c4::toString(layout), kCycles, s->frames_sent, s->master_heartbeats, s->frames_received, s->heartbeats_rx, s->emcy,
               s->allocations, static_cast<unsigned long long>(server.counters().syncs));
   munmap(s, 4096);
+}
+
+TEST(SocketCanSyscalls, CycleMakesOnlySendReceivePollCallsAndAllocatesNothing) { checkCycle(c4::BusLayout::kClassic); }
+
+// The CAN FD aggregate layout's cycle: one FD command (canfd_frame through the same send), one FD
+// feedback per cycle; the same allow-list and no allocation.
+TEST(SocketCanSyscalls, TheFdAggregateCycleMakesOnlySendReceivePollCallsAndAllocatesNothing) {
+  checkCycle(c4::BusLayout::kFdAggregate);
 }
 
 }  // namespace
