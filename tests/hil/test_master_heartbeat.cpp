@@ -4,14 +4,20 @@
 // or keeps cycling without its heartbeat; the drives take their fault reaction (EMCY 0x8130, Fault,
 // disabled, braked) and stay so until a fault reset. Asserted in cycles and frames: which SYNC the
 // fault reaction is in, what the TPDOs say, that the braked joints stand still; never how long
-// anything took (the consumer itself is a wall-clock timer, as on a drive). docs/socketcan.md.
+// anything took (the consumer itself is a wall-clock timer, as on a drive). And the CAN FD
+// aggregate layout's bad traffic: malformed FD feedback frames injected between cycles are counted
+// and never published. docs/socketcan.md.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <thread>
+
+#include <linux/can.h>
+#include <unistd.h>
 
 #include "lockstep_fixture.hpp"
 #include "socketcan_test_util.hpp"
@@ -188,6 +194,84 @@ TEST_F(MasterHeartbeat, AMasterThatCyclesWithoutItsHeartbeatIsBrakedTooAllDrives
       << "expired after the SYNC of cycle fault_at - 1: the fault is in cycle fault_at's answer";
   std::printf("without the master's heartbeat the drives braked in cycle %d (heartbeat age %.3f s at the timeout, consumer %.3f s)\n",
               fault_at, static_cast<double>(server.counters().master_heartbeat_age_at_timeout_ns) * 1e-9, kConsumer_s);
+}
+
+TEST_F(MasterHeartbeat, FdLayoutMalformedFeedbackIsCountedAndNeverPublished) {
+  sim::Cia402DriveConfig dcfg = driveConfig();
+  dcfg.layout = c4::BusLayout::kFdAggregate;
+  sim::SimOptions o = sim::SimOptions::ideal();
+  o.transport_delay_cycles = 1;
+  sim::SimulatedDrives drives(test::cb3Model(), o);
+  drives.setInitialState(test::loadedPose(), fw::JointVec::Zero());
+  sim::CanDriveServerConfig sc{"vcan0", true, dcfg, 0.1};
+  sc.sync_overflow = 240;
+  sim::CanDriveServer server(drives, sc);
+  std::atomic<bool> stop{false};
+  std::thread th([&] { (void)server.serve(stop); });
+  hal::SocketCanConfig mc = masterConfig(dcfg);
+  mc.interfaces[0].fd = true;
+  mc.layout = c4::BusLayout::kFdAggregate;
+  hal::SocketCanBus bus(mc);
+  hal::BusFeedback fb;
+  bus.start(fb);
+  hal::BusCommands cmd;
+  for (auto& d : cmd.drive) d.enable = true;
+  for (int k = 0; k < 20; ++k) ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk) << k;
+  for (const auto& d : fb.drive) ASSERT_TRUE(inState(d, c4::PowerState::kOperationEnabled));
+  const hal::SocketCanCounters before = bus.counters(0);
+
+  std::string why;
+  tdvdc_hil::Fd inj = tdvdc_hil::open_raw("vcan0", why);
+  ASSERT_TRUE(inj.ok()) << why;
+  const auto sendFd = [&](std::uint32_t id, std::uint8_t len, std::uint16_t statusword) {
+    canfd_frame f{};
+    f.can_id = id;
+    f.len = len;
+    f.flags = CANFD_BRS;
+    for (std::size_t a = 0; a + 1 < len; a += 8) {
+      f.data[a] = static_cast<std::uint8_t>(statusword & 0xFF);
+      f.data[a + 1] = static_cast<std::uint8_t>(statusword >> 8);
+    }
+    return ::write(inj.get(), &f, sizeof f) == static_cast<ssize_t>(sizeof f);
+  };
+  // 181##1 with 12 bytes (wrong length), 181##1 48 bytes whose axes say 0x0001 (no CiA 402
+  // state), a classic 181# (the classic TPDO1: not this layout's frame), 182##1 (not the producer:
+  // the kernel's filter drops it), each between two cycles: the sample published each time is the
+  // drives' own (operation enabled), the cycle kOk.
+  int n_injected = 0;
+  for (int round = 0; round < 4; ++round) {
+    bool sent = false;
+    if (round == 0) sent = sendFd(0x181, 12, 0x0037);
+    if (round == 1) sent = sendFd(0x181, 48, 0x0001);
+    if (round == 2) {
+      can_frame f{};
+      f.can_id = 0x181;
+      f.len = 6;
+      f.data[0] = 0x37;
+      sent = ::write(inj.get(), &f, sizeof f) == static_cast<ssize_t>(sizeof f);
+    }
+    if (round == 3) sent = sendFd(0x182, 48, 0x0001);
+    ASSERT_TRUE(sent) << round;
+    n_injected += round < 3 ? 1 : 0;
+    for (int k = 0; k < 5; ++k) {
+      ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk) << round << " " << k;
+      for (const auto& d : fb.drive) ASSERT_TRUE(inState(d, c4::PowerState::kOperationEnabled)) << round;
+    }
+  }
+  const hal::SocketCanCounters& after = bus.counters(0);
+  EXPECT_EQ(after.bad_frames - before.bad_frames, static_cast<std::uint64_t>(n_injected));
+  EXPECT_EQ(after.wrong_dlc - before.wrong_dlc, 1u);
+  EXPECT_EQ(after.out_of_range - before.out_of_range, 1u);
+  EXPECT_EQ(after.duplicate_tpdos + after.conflicting_tpdos + after.withheld_samples, 0u);
+  EXPECT_EQ(after.rx_late + after.late_replies, 0u);
+  stop = true;
+  th.join();
+  EXPECT_EQ(server.counters().sync_counter_errors, 0u);
+  EXPECT_EQ(server.counters().bad_frames, 0u);
+  std::printf("FD layout: %d malformed frames injected, %llu counted bad (%llu wrong length, %llu out of range), 0 published\n",
+              n_injected, static_cast<unsigned long long>(after.bad_frames - before.bad_frames),
+              static_cast<unsigned long long>(after.wrong_dlc - before.wrong_dlc),
+              static_cast<unsigned long long>(after.out_of_range - before.out_of_range));
 }
 
 }  // namespace
