@@ -220,7 +220,7 @@ struct CanDriveServerConfig {
   // One interface (all drives on interface 0): its name and CAN FD; used when `interfaces` is
   // empty.
   std::string interface = "vcan0";
-  bool fd = false;                    // CAN_RAW_FD_FRAMES on the socket (frames stay classic)
+  bool fd = false;                    // CAN_RAW_FD_FRAMES on the socket (needed by the FD layout)
   Cia402DriveConfig drives{};
   double heartbeat_period_s = 0.1;    // 0x1017 = 100 ms (wall clock, as a drive's own timer)
   // serve() returns (true) once every node on a live interface is stopped by the master's NMT
