@@ -1,7 +1,8 @@
 // The SocketCAN master (issue 11): six CiA 402 drives in cyclic synchronous torque behind the
 // DriveBus interface, over raw CAN sockets (PF_CAN / SOCK_RAW / CAN_RAW), classic layout
-// (RPDO1 200+n, SYNC 080, TPDO1 180+n, TPDO2 280+n; docs/protocol.md). How the master and a
-// drive exchange, the lockstep and the counters: docs/socketcan.md.
+// (RPDO1 200+n, SYNC 080, TPDO1 180+n, TPDO2 280+n) or the CAN FD aggregate layout (FD command
+// 200, FD feedback 180+g per interface; docs/protocol.md). How the master and a drive exchange,
+// the lockstep and the counters: docs/socketcan.md.
 //
 // start() is set-up (opens the sockets, NMT reset and start, waits for each drive's boot-up and
 // heartbeat, then sends a set-up SYNC and waits for each drive's answer to it, the first feedback; throws std::runtime_error naming the interface / drive and
