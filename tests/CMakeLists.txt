@@ -208,3 +208,9 @@ target_link_libraries(test_robustness PRIVATE tdvdc_app)
 # The Kalman state estimator (docs/controller.md "State estimator").
 tdvdc_test(test_state_estimator test_state_estimator.cpp)
 target_link_libraries(test_state_estimator PRIVATE tdvdc_app tdvdc_alloc_counter)
+
+# The drives' consumer of the master's heartbeat, the sync_overflow key, the CAN FD aggregate
+# layout in process (docs/socketcan.md); their HIL halves are hil_master_heartbeat and
+# hil_run_over_vcan_fd.
+tdvdc_test(test_can_fd_heartbeat test_can_fd_heartbeat.cpp)
+target_link_libraries(test_can_fd_heartbeat PRIVATE tdvdc_app)
