@@ -102,13 +102,12 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
 
 // The same matrix with realistic sensing (quantised noisy encoders, differentiated velocity,
 // torque steps, one period of delay, an unmodelled 2 kg payload): the latency bounds may double.
-// DISABLED (reported as disabled, not passed): it does not hold yet. Measured with k = 5, every
-// one of the 182 runs raised a false actuator_ineffective on joint 4 at ~1.5 s, where the path
-// stops and the wrist's response to the 2 N m probe sticks below 0.5 (before the noise-derived
-// thresholds: joint 1's probe boost at 0.2 s); with k = 7 the first false alarm is e's
-// encoder_frozen on joint 6 at 1.69 s. docs/fault_monitor.md, "Measured".
+// DISABLED (reported as disabled, not passed): it does not hold yet. On realistic_detect (the
+// wrists probed at 4 N m): 0 false detections, 0 missed, 0 lost, 176 of 180 isolated correctly;
+// the heavy joints' silent faults without torque feedback take up to 2.5 s (no probe there).
+// docs/fault_monitor.md, "Measured".
 TEST(FaultMatrix, DISABLED_RealisticSensingMeetsTheIssueNumbers) {
-  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic.yaml");
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic_detect.yaml");
   LatencyBounds b;
   b.a_to_c = 10;
   b.dead_silent = 100;
