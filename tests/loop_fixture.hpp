@@ -9,6 +9,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 
 #include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
@@ -27,10 +28,11 @@ struct LoopFixture {
   [[nodiscard]] fw::Mode mode() const noexcept { return run.rtCycle().control().mode(); }
   [[nodiscard]] const fw::FlightRecorder& recorder() noexcept { return *run.firmwareLoop().firmware().flightRecorder(); }
 
-  static config::RunConfig runConfig() {
+  // The run of this fixture on `scenario_file` (under docs/scenarios/).
+  static config::RunConfig runConfig(const std::string& scenario_file = "paper_ur10_j5_detect.yaml") {
     config::RunConfig c;
     c.source_path = "loop_fixture";
-    c.scenario = config::loadScenario(kDataDir + "/scenarios/paper_ur10_j5_detect.yaml");
+    c.scenario = config::loadScenario(kDataDir + "/scenarios/" + scenario_file);
     c.scenario.firmware.monitor.actuator_effectiveness = true;  // d with its probe
     c.scenario.experiment.faults.clear();
     for (int joint : {5, 6}) {

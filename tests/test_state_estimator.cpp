@@ -16,6 +16,7 @@
 #include "config/config_error.hpp"
 #include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
+#include "loop_fixture.hpp"
 #include "rt_run.hpp"
 #include "tdvdc/firmware/control_model.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
@@ -270,23 +271,10 @@ TEST(StateEstimator, BadScenarioKeysAreRefusedAtTheirKey) {
 TEST(StateEstimator, AssembledLoopWithKalmanAllocatesNothing) {
   // The fixture's loop (tests/loop_fixture.hpp: every detector, joint 5 then 6 dead) on the
   // realistic sensing of paper_ur10_j5_realistic_detect, with the Kalman estimator for its encoder.
-  config::RunConfig c;
-  c.source_path = "state_estimator";
-  c.scenario = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic_detect.yaml");
-  c.scenario.firmware.monitor.actuator_effectiveness = true;
+  config::RunConfig c = test::LoopFixture::runConfig("paper_ur10_j5_realistic_detect.yaml");
   c.scenario.firmware.estimator.kind = fw::EstimatorKind::kKalman;
   c.scenario.firmware.estimator.encoder_counts_per_rev = c.scenario.plant.sim.encoder_counts_per_rev;
   c.scenario.firmware.estimator.encoder_noise_counts = c.scenario.plant.sim.encoder_noise_counts;
-  c.scenario.experiment.faults.clear();
-  for (int joint : {5, 6}) {
-    sim::FaultSpec f;
-    f.joint = joint;
-    f.kind = sim::FaultKind::kActuatorDeadReported;
-    f.at_cycle = joint == 5 ? 5000 : 15000;
-    c.scenario.experiment.faults.push_back(f);
-  }
-  c.duration_s = c.scenario.experiment.duration_s;
-  c.scenario.firmware.executive.period_s = c.scenario.firmware.period_s;
   hal::SimClock clock;
   auto run = std::make_unique<app::RtRun>(c, clock, app::RtRunOptions{});
   ASSERT_EQ(run->rtCycle().control().estimatorKind(), fw::EstimatorKind::kKalman);
