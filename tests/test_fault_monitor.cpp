@@ -355,17 +355,17 @@ TEST(FaultMonitorProbe, AHealthyWristComingToRestRaisesNothing) {
   EXPECT_EQ(r.events, 0) << "first at cycle " << r.first_event_cycle << ": " << fw::faultName(r.code);
 }
 
-TEST(FaultMonitorProbe, TheSameDropWhileSlidingSteadilyIsAFault) {
-  // The tight margin in a steady regime: a 30 % loss while the joint slides is flagged.
+TEST(FaultMonitorProbe, ADeadWristIsConfirmedInEveryRegimeAtTheTightMarginWhereSteady) {
   fw::MonitorParams p;
-  const ProbeRun slid = runProbeOnSyntheticWrist(1.0, -1, 20000);
+  const ProbeRun slid = runProbeOnSyntheticWrist(1.0, -1, 20000);  // healthy, sliding throughout
   EXPECT_EQ(slid.events, 0);
   // A dead joint in each regime: sliding (cycle 10000), at rest for long (35000), and while coming
   // to rest (20300, the 0.5 floor, the reference following the response: slower).
   const ProbeRun sliding = runProbeOnSyntheticWrist(0.7, 10000, 20000);
   ASSERT_GE(sliding.first_event_cycle, 10000);
   EXPECT_EQ(sliding.code, fw::FaultCode::kActuatorIneffective);
-  // The window loses 1/160 per cycle: the tight 0.8 is crossed after 32, plus N = 5 to confirm.
+  // The window loses 1/160 per cycle: the tight 0.8 is crossed after 32, plus N = 5 to confirm
+  // (at the 0.5 floor it would take 85: these bounds fail if the steady regimes lose the margin).
   EXPECT_LE(sliding.first_event_cycle - 10000, 0.2 * p.probe_window_cycles + p.effectiveness_cycles + 3);
   const ProbeRun resting = runProbeOnSyntheticWrist(0.7, 35000, 40000);
   ASSERT_GE(resting.first_event_cycle, 35000);

@@ -1,10 +1,12 @@
 #include "firmware_loop.hpp"
 
 #include <algorithm>
+#include <numbers>
 #include <stdexcept>
 
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/control_model.hpp"
+#include "tdvdc/hal/cia402_codec.hpp"
 
 namespace tdvdc::app {
 
@@ -103,21 +105,22 @@ FirmwareLoop::FirmwareLoop(const config::Scenario& s, const LoopOptions& o) {
   }
   fw::FirmwareConfig config = s.firmware;
   if (o.fault_handling) config.fault_handling = *o.fault_handling;
-  // The torque step the drives round to (detector b's healthy residual): the simulated plant's
-  // quantum, and over CiA 402 one per mille of each drive's rated torque (0x6071 / 0x6077).
+  // What the drives round to. The torque step (detector b's healthy residual) and the encoder's
+  // count (which runs of identical readings are plausible, detectors d and e): the simulated
+  // plant's quantum and count, and over CiA 402 each drive's scaling (one per mille of its rated
+  // torque, 0x6071 / 0x6077; one count of 0x6064). The monitor has one count: the coarsest.
   const bool cia402 = o.bus.backend == config::BusBackend::kSocketCan || o.bus.codec == config::BusCodec::kCia402;
-  for (int j = 0; j < fw::kNumJoints; ++j) {
-    double step_Nm = o.bus.backend == config::BusBackend::kSim ? s.simOptions().torque_quantum_Nm : 0.0;
-    if (cia402) step_Nm = std::max(step_Nm, 1e-6 * static_cast<double>(o.bus.drives[static_cast<std::size_t>(j)].scaling.rated_torque_mNm));
-    config.monitor.torque_resolution_Nm[j] = std::max(config.monitor.torque_resolution_Nm[j], step_Nm);
-  }
-  // The encoder's count (which reading runs are plausible, detectors d and e): the simulated
-  // plant's, and over CiA 402 the coarsest drive's position scaling (0x6064 counts per joint rev).
-  const double two_pi = 2.0 * 3.14159265358979323846;
+  const bool sim_plant = o.bus.backend == config::BusBackend::kSim;
   const auto counts = s.simOptions().encoder_counts_per_rev;
-  double count_rad = o.bus.backend == config::BusBackend::kSim && counts > 0 ? two_pi / static_cast<double>(counts) : 0.0;
-  if (cia402) {
-    for (const auto& d : o.bus.drives) count_rad = std::max(count_rad, two_pi / static_cast<double>(d.scaling.counts_per_rev));
+  double count_rad = sim_plant && counts > 0 ? 2.0 * std::numbers::pi / static_cast<double>(counts) : 0.0;
+  for (int j = 0; j < fw::kNumJoints; ++j) {
+    double step_Nm = sim_plant ? s.simOptions().torque_quantum_Nm : 0.0;
+    if (cia402) {
+      const hal::cia402::DriveScale scale(o.bus.drives[static_cast<std::size_t>(j)].scaling);
+      step_Nm = std::max(step_Nm, scale.torqueNm(1));
+      count_rad = std::max(count_rad, scale.positionRad(1));
+    }
+    config.monitor.torque_resolution_Nm[j] = std::max(config.monitor.torque_resolution_Nm[j], step_Nm);
   }
   config.monitor.encoder_resolution_rad = std::max(config.monitor.encoder_resolution_rad, count_rad);
   fw::AssemblyOptions ao;
