@@ -91,7 +91,7 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
                   "effectiveness_cycles", "warmup_cycles", "probe_amplitude_Nm", "probe_response_test",
                   "probe_window_cycles", "probe_first_harmonic", "probe_learn_time_s", "probe_min_ratio",
                   "probe_max_boost", "encoder_plausibility", "frozen_cycles", "frozen_confirm_cycles",
-                  "frozen_min_ref_speed_rad_s", "jump_margin_rad", "encoder_resolution_rad", "torque_resolution_Nm",
+                  "frozen_min_ref_speed_rad_s", "frozen_min_counts", "jump_margin_rad", "encoder_resolution_rad", "torque_resolution_Nm",
                   "probe_ratio_margin", "probe_boost_margin", "probe_noise_sigmas", "probe_noise_time_s",
                   "probe_regime_factor"});
   const auto any = NumberRange::finite();
@@ -120,6 +120,7 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
   if (auto f = optionalKey(m, "frozen_cycles")) p.frozen_cycles = readJointInts<int>(*f, -1000000, 1000000);
   if (auto f = optionalKey(m, "frozen_confirm_cycles")) p.frozen_confirm_cycles = readInt(*f, -1000000, 1000000);
   if (auto f = optionalKey(m, "frozen_min_ref_speed_rad_s")) p.frozen_min_ref_speed_rad_s = readDouble(*f, any);
+  if (auto f = optionalKey(m, "frozen_min_counts")) p.frozen_min_counts = readDouble(*f, any);
   if (auto f = optionalKey(m, "jump_margin_rad")) p.jump_margin_rad = readDouble(*f, any);
   if (auto f = optionalKey(m, "encoder_resolution_rad")) p.encoder_resolution_rad = readDouble(*f, any);
   if (auto f = optionalKey(m, "torque_resolution_Nm")) p.torque_resolution_Nm = readJointVec(*f, NumberRange::nonNegative());

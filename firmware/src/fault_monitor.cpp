@@ -86,6 +86,8 @@ void validate(const MonitorParams& p) {
           p.probe_regime_factor, "a factor in (1, 100] on the probe's velocity amplitude");
   require(p.frozen_min_ref_speed_rad_s > 0.0, "frozen_min_ref_speed_rad_s", p.frozen_min_ref_speed_rad_s,
           "a speed > 0 rad/s");
+  require(p.frozen_min_counts >= 0.0 && p.frozen_min_counts <= 1000.0, "frozen_min_counts", p.frozen_min_counts,
+          "a number of encoder counts in [0, 1000]");
   require(p.jump_margin_rad > 0.0, "jump_margin_rad", p.jump_margin_rad, "an angle > 0 rad");
   require(p.encoder_resolution_rad >= 0.0 && p.encoder_resolution_rad < 0.1, "encoder_resolution_rad", p.encoder_resolution_rad,
           "an angle in [0, 0.1) rad (one encoder count; 0 = ideal)");
@@ -116,6 +118,7 @@ void FaultMonitor::reset() noexcept {
   enabled_samples_.fill(0);
   residual_count_.fill(0);
   frozen_count_.fill(0);
+  frozen_motion_rad_.fill(0.0);
   moving_velocity_.fill(0.0);
   seen_.fill(false);
   have_prev_.fill(false);
@@ -435,8 +438,16 @@ void FaultMonitor::detectEncoder(int j, const DriveSample& d, double qd_ref_rad_
   const auto k = static_cast<std::size_t>(j);
   if (!params_.encoder_plausibility || !have_prev_[k]) return;
   const bool must_move = std::abs(qd_ref_rad_s) > params_.frozen_min_ref_speed_rad_s || probing;
-  frozen_count_[k] = (d.position_rad == prev_position_[k] && must_move) ? frozen_count_[k] + 1 : 0;
-  if (frozen_count_[k] >= params_.frozen_cycles[k]) raise(FaultCode::kEncoderFrozen, j, out);
+  const bool unchanged = d.position_rad == prev_position_[k] && must_move;
+  frozen_count_[k] = unchanged ? frozen_count_[k] + 1 : 0;
+  // The motion the run should have shown: the reference's, or the probe's own (its mean speed,
+  // 2/pi of its amplitude |g0| A). A run of identical readings is implausible only once that
+  // spans frozen_min_counts counts: a slow or merely probed joint stays on one count for a while.
+  const double probe_speed_rad_s =
+      probing && g0_known_[k] ? 2.0 / 3.14159265358979323846 * std::hypot(g0_re_[k], g0_im_[k]) * params_.probe_amplitude_Nm[j] : 0.0;
+  frozen_motion_rad_[k] = unchanged ? frozen_motion_rad_[k] + std::max(std::abs(qd_ref_rad_s), probe_speed_rad_s) * params_.period_s : 0.0;
+  const bool spans_counts = frozen_motion_rad_[k] >= params_.frozen_min_counts * params_.encoder_resolution_rad;
+  if (frozen_count_[k] >= params_.frozen_cycles[k] && spans_counts) raise(FaultCode::kEncoderFrozen, j, out);
   const double expected = 0.5 * (d.velocity_rad_s + prev_velocity_[k]) * params_.period_s;
   if (std::abs(d.position_rad - prev_position_[k] - expected) > params_.jump_margin_rad) {
     raise(FaultCode::kEncoderJump, j, out);

@@ -138,6 +138,9 @@ struct MonitorParams {
   // A probed joint moves every cycle (wrist 3's probe: ~+-4 encoder counts at 2^20 counts/rev).
   std::array<int, kNumJoints> frozen_cycles{50, 50, 50, 20, 20, 8};
   int frozen_confirm_cycles = 20;  // unchanged reading that turns a probe failure into kEncoderFrozen
+  // e's run must also span this many counts of expected motion (encoder_resolution_rad; 0 with
+  // an ideal encoder): 8 identical readings of a probed 2^20-count wrist are not implausible.
+  double frozen_min_counts = 3.0;
   double frozen_min_ref_speed_rad_s = 0.01;  // the joint must move faster than this for "frozen"
   double jump_margin_rad = 0.01;             // |dq - qd T| beyond this is a jump
   // The encoders' resolution (one count) [rad]; 0: ideal. When d confirms, a joint whose reading
@@ -211,6 +214,7 @@ class FaultMonitor {
   std::array<int, kNumJoints> residual_count_{};
   std::array<double, kNumJoints> moving_velocity_{};  // velocity at the last sample whose position changed
   std::array<int, kNumJoints> frozen_count_{};
+  std::array<double, kNumJoints> frozen_motion_rad_{};  // the motion the current unchanged run should have shown
   std::array<bool, kNumJoints> seen_{};
   std::array<bool, kNumJoints> have_prev_{};
   std::array<double, kNumJoints> prev_position_{};
