@@ -303,7 +303,10 @@ struct ProbeRun {
 // qd_ref: 0.3 rad/s until cycle 20000, down to rest by 20500, at rest after. `healthy_drop`:
 // the response while the reference speed is below 4 probe amplitudes (0.7: a healthy wrist
 // coming to rest; 1: no drop). `dead_at`: the response is 0 from that cycle on (-1: never).
-ProbeRun runProbeOnSyntheticWrist(double healthy_drop, long dead_at, long cycles) {
+// `drift_at`: from that cycle the healthy response drifts linearly down by `drift` over `drift_cycles`
+// (a wrist at rest whose static torque wanders into the Coulomb band: stick-slip).
+ProbeRun runProbeOnSyntheticWrist(double healthy_drop, long dead_at, long cycles, long drift_at = -1, double drift = 0.0,
+                                  long drift_cycles = 1) {
   constexpr int kJ = 4;                   // joint 5, the paper's
   constexpr double kGain = 0.003;         // rad/s per N m at the probe's frequency
   fw::MonitorParams p;
@@ -319,6 +322,9 @@ ProbeRun runProbeOnSyntheticWrist(double healthy_drop, long dead_at, long cycles
   for (long c = 0; c < cycles; ++c) {
     const double qd_ref = c < 20000 ? 0.3 : c < 20500 ? 0.3 * static_cast<double>(20500 - c) / 500.0 : 0.0;
     double gain = std::abs(qd_ref) < 4.0 * kGain * p.probe_amplitude_Nm[kJ] ? healthy_drop * kGain : kGain;
+    if (drift_at >= 0 && c >= drift_at) {
+      gain *= 1.0 - drift * std::min(1.0, static_cast<double>(c - drift_at) / static_cast<double>(drift_cycles));
+    }
     const bool dead = dead_at >= 0 && c >= dead_at;
     if (dead) gain = 0.0;
     // A dead joint sags a little under its load (at rest its encoder would otherwise freeze, and
@@ -377,6 +383,31 @@ TEST(FaultMonitorProbe, ADeadWristIsConfirmedInEveryRegimeAtTheTightMarginWhereS
   EXPECT_LE(stopping.first_event_cycle - 20300, 2 * p.probe_window_cycles);
   std::printf("dead wrist confirmed after %ld (sliding), %ld (resting), %ld (coming to rest) cycles\n",
               sliding.first_event_cycle - 10000, resting.first_event_cycle - 35000, stopping.first_event_cycle - 20300);
+}
+
+TEST(FaultMonitorProbe, ASlowDriftAtRestIsNotADeadActuator) {
+  // At rest for long (steady), the response drifts down by 30 % over 300 cycles: past the tight
+  // 0.8, but it left the comfortable 0.9 more than probe_drop_fraction N = 32 cycles before; only
+  // the floor judges it. The 10 h soak's healthy wrist 3 did this at the path's stops (0.794).
+  const ProbeRun drift = runProbeOnSyntheticWrist(0.7, -1, 40000, 32000, 0.3, 300);
+  EXPECT_EQ(drift.events, 0) << "first at cycle " << drift.first_event_cycle << ": " << fw::faultName(drift.code);
+  // The same joint dying after the drift has been learned: abrupt, so the tight margin holds.
+  fw::MonitorParams p;
+  const ProbeRun dead = runProbeOnSyntheticWrist(0.7, 37000, 40000, 32000, 0.3, 300);
+  ASSERT_GE(dead.first_event_cycle, 37000);
+  EXPECT_EQ(dead.code, fw::FaultCode::kActuatorIneffective);
+  EXPECT_LE(dead.first_event_cycle - 37000, 0.2 * p.probe_window_cycles + p.effectiveness_cycles + 3);
+}
+
+TEST(FaultMonitorProbe, DropFractionOutOfRangeIsRefused) {
+  fw::MonitorParams p;
+  p.probe_drop_fraction = 0.0;
+  try {
+    fw::validate(p);
+    ADD_FAILURE() << "probe_drop_fraction = 0 accepted";
+  } catch (const std::exception& e) {
+    EXPECT_THAT(e.what(), HasSubstr("probe_drop_fraction = 0"));
+  }
 }
 
 TEST(FaultMonitorProbe, RegimeFactorOutOfRangeIsRefused) {

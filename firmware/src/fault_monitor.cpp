@@ -84,6 +84,8 @@ void validate(const MonitorParams& p) {
   require(p.probe_noise_time_s > 0.0, "probe_noise_time_s", p.probe_noise_time_s, "a time > 0 s");
   require(p.probe_regime_factor > 1.0 && p.probe_regime_factor <= 100.0, "probe_regime_factor",
           p.probe_regime_factor, "a factor in (1, 100] on the probe's velocity amplitude");
+  require(p.probe_drop_fraction > 0.0 && p.probe_drop_fraction <= 1.0, "probe_drop_fraction", p.probe_drop_fraction,
+          "a fraction of the probe window in (0, 1]");
   require(p.frozen_min_ref_speed_rad_s > 0.0, "frozen_min_ref_speed_rad_s", p.frozen_min_ref_speed_rad_s,
           "a speed > 0 rad/s");
   require(p.frozen_min_counts >= 0.0 && p.frozen_min_counts <= 1000.0, "frozen_min_counts", p.frozen_min_counts,
@@ -100,6 +102,7 @@ FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
   probe_learn_alpha_ = std::min(1.0, params_.period_s / params_.probe_learn_time_s);
   probe_noise_alpha_ = std::min(1.0, params_.period_s / params_.probe_noise_time_s);
   steady_cycles_ = params_.probe_window_cycles + static_cast<int>(std::ceil(2.0 * params_.probe_learn_time_s / params_.period_s));
+  drop_cycles_ = static_cast<int>(std::ceil(params_.probe_drop_fraction * params_.probe_window_cycles));
   // The probe's phases are multiples of 2 pi / N: one table, no trigonometry per cycle.
   for (int i = 0; i < params_.probe_window_cycles; ++i) {
     const double phase = kTwoPi * static_cast<double>(i) / static_cast<double>(params_.probe_window_cycles);
@@ -142,6 +145,8 @@ void FaultMonitor::reset() noexcept {
   unchanged_count_.fill(0);
   regime_.fill(0);
   steady_count_.fill(0);
+  comfortable_cycle_.fill(0);
+  drop_.fill(0);
 }
 
 void FaultMonitor::probeTorques(JointVec& tau_Nm) const noexcept {
@@ -400,9 +405,18 @@ bool FaultMonitor::judgeProbeWindow(int j, MonitorOutput& out) noexcept {
   const bool noise_known = noise_weight_[k] > 0.0;
   const double sd_ratio = noise_known ? std::sqrt(ratio_var_[k] / noise_weight_[k]) : 0.0;
   const double sd_boost = noise_known ? std::sqrt(boost_var_[k] / noise_weight_[k]) : 0.0;
-  // The tight margin only in a steady friction regime (probe_regime_factor).
+  // The tight margin only in a steady friction regime (probe_regime_factor), and only for a fall
+  // from the comfortable level (half the tight margin) within drop_cycles_ (probe_drop_fraction):
+  // each fall is classed once, when it first passes the tight threshold, until it recovers.
   const bool steady = steady_count_[k] >= steady_cycles_;
-  const double ratio_margin = steady ? params_.probe_ratio_margin : 1.0 - params_.probe_min_ratio;
+  const double tight_threshold = 1.0 - std::max(params_.probe_ratio_margin, params_.probe_noise_sigmas * sd_ratio);
+  if (ratio >= 1.0 - 0.5 * (1.0 - tight_threshold)) {
+    comfortable_cycle_[k] = cycle_;
+    drop_[k] = 0;
+  } else if (ratio < tight_threshold && drop_[k] == 0) {
+    drop_[k] = cycle_ - comfortable_cycle_[k] <= static_cast<std::uint64_t>(drop_cycles_) ? 1 : -1;
+  }
+  const double ratio_margin = steady && drop_[k] >= 0 ? params_.probe_ratio_margin : 1.0 - params_.probe_min_ratio;
   const double ratio_threshold = 1.0 - std::max(ratio_margin, params_.probe_noise_sigmas * sd_ratio);
   const double boost_threshold = 1.0 + std::max(params_.probe_boost_margin, params_.probe_noise_sigmas * sd_boost);
   // Known once it has averaged over probe_noise_time_s of windows (weight 1 - 1/e).

@@ -131,6 +131,12 @@ struct MonitorParams {
   // probe and a healthy response moves by up to a third. There the floor is probe_min_ratio, and
   // the reference follows every window that is not flagged (docs/fault_monitor.md, "Regimes").
   double probe_regime_factor = 2.0;
+  // ...and only for an abrupt loss: a dead actuator empties the window's response at ~1/N per
+  // cycle, so it falls from the comfortable level (half the margin) to the threshold in ~N margin/2
+  // cycles; a healthy response at rest drifts there over 50-600 cycles (stick-slip as the net
+  // static torque wanders through the Coulomb band). A fall that takes longer than this fraction
+  // of the window is judged against the floor, probe_min_ratio.
+  double probe_drop_fraction = 0.2;
   // e
   bool encoder_plausibility = true;
   // F per joint. Short on the light wrist: with its encoder frozen the TDE sees no acceleration
@@ -240,6 +246,9 @@ class FaultMonitor {
   std::array<int, kNumJoints> regime_{};        // this cycle's friction regime: +1 sliding, -1 resting, 0 between
   std::array<int, kNumJoints> steady_count_{};  // cycles in a row in the same (non-zero) regime
   int steady_cycles_ = 0;                       // the count at which the regime is steady
+  std::array<std::uint64_t, kNumJoints> comfortable_cycle_{};  // the last window whose response was comfortable
+  std::array<int, kNumJoints> drop_{};  // this fall below the tight threshold: 0 none yet, 1 abrupt, -1 slow
+  int drop_cycles_ = 0;                 // probe_drop_fraction of the window
   double probe_learn_alpha_ = 0.0;
   double probe_noise_alpha_ = 0.0;
   std::array<double, kMaxProbeWindow> sin_table_{}, cos_table_{};  // sin, cos(2 pi i / N)
