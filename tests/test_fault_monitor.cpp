@@ -4,9 +4,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <optional>
+#include <random>
+#include <string>
+#include <utility>
 
 #include "tdvdc/firmware/assembly.hpp"
 #include "tdvdc/firmware/fault_monitor.hpp"
@@ -72,6 +76,11 @@ Detection watch(sim::SimOptions o, std::optional<sim::FaultSpec> fault, fw::Moni
   c.controllers.td_vdc = tp;
   c.fault_handling = fw::FaultHandling::kMonitor;
   c.monitor = mp;
+  // The encoder's count and noise, as app::FirmwareLoop gives them to the monitor from the plant.
+  if (o.encoder_counts_per_rev > 0) {
+    c.monitor.encoder_resolution_rad = std::max(mp.encoder_resolution_rad, 2.0 * std::numbers::pi / o.encoder_counts_per_rev);
+  }
+  c.monitor.encoder_noise_counts = std::max(mp.encoder_noise_counts, o.encoder_noise_counts);
   fw::TaskPath path;  // the Cartesian task the assembly builds (and its feasibility tables)
   path.flange_orientation_W << 0, 1, 0, 1, 0, 0, 0, 0, -1;
   path.ik_branch_guess_rad << 0, -1.5707963267948966, 1.5707963267948966, -1.5707963267948966, -1.5707963267948966, 0;
@@ -407,6 +416,36 @@ TEST(FaultMonitorProbe, DropFractionOutOfRangeIsRefused) {
     ADD_FAILURE() << "probe_drop_fraction = 0 accepted";
   } catch (const std::exception& e) {
     EXPECT_THAT(e.what(), HasSubstr("probe_drop_fraction = 0"));
+  }
+}
+
+TEST(FaultMonitorNoise, ALiveEncodersRunFollowsItsNoise) {
+  // L = 1 + ceil(ln p / ln erf(1 / (2 sqrt 2 sigma))): 0.5 counts, p = 1e-6: erf(0.7071) = 0.6827.
+  EXPECT_EQ(fw::noiseRunCycles(0.0, 1e-6), 0);
+  EXPECT_EQ(fw::noiseRunCycles(0.5, 1e-6), 1 + static_cast<int>(std::ceil(std::log(1e-6) / std::log(std::erf(0.5 / (std::sqrt(2.0) * 0.5))))));
+  EXPECT_EQ(fw::noiseRunCycles(0.5, 1e-6), 38);
+  EXPECT_EQ(fw::noiseRunCycles(1.0, 1e-6), 16);
+  EXPECT_LT(fw::noiseRunCycles(1.0, 1e-6), fw::noiseRunCycles(0.5, 1e-6)) << "more noise, more flicker, a shorter run";
+  // Monte Carlo check of the worst case it assumes: a joint at a count's centre, 0.5 counts of noise.
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n(0.0, 0.5);
+  long stays = 0, trials = 200000;
+  for (long i = 0; i < trials; ++i) stays += std::lround(n(rng)) == 0 ? 1 : 0;
+  EXPECT_NEAR(static_cast<double>(stays) / static_cast<double>(trials), std::erf(0.5 / (std::sqrt(2.0) * 0.5)), 0.005);
+}
+
+TEST(FaultMonitorNoise, NoiseKeysOutOfRangeAreRefused) {
+  for (const auto& [key, bad] : {std::pair<std::string, double>{"encoder_noise_counts", -1.0}, {"frozen_noise_probability", 0.0},
+                                 {"frozen_noise_probability", 0.5}}) {
+    fw::MonitorParams p;
+    if (key == "encoder_noise_counts") p.encoder_noise_counts = bad;
+    else p.frozen_noise_probability = bad;
+    try {
+      fw::validate(p);
+      ADD_FAILURE() << key << " = " << bad << " accepted";
+    } catch (const std::exception& e) {
+      EXPECT_THAT(e.what(), HasSubstr(key + " = "));
+    }
   }
 }
 

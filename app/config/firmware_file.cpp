@@ -93,7 +93,8 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
                   "probe_max_boost", "encoder_plausibility", "frozen_cycles", "frozen_confirm_cycles",
                   "frozen_min_ref_speed_rad_s", "frozen_min_counts", "jump_margin_rad", "encoder_resolution_rad", "torque_resolution_Nm",
                   "probe_ratio_margin", "probe_boost_margin", "probe_noise_sigmas", "probe_noise_time_s",
-                  "probe_regime_factor", "probe_drop_fraction"});
+                  "probe_regime_factor", "probe_drop_fraction", "encoder_noise_counts",
+                  "frozen_noise_probability"});
   const auto any = NumberRange::finite();
   if (auto f = optionalKey(m, "drive_reported")) p.drive_reported = readBool(*f);
   if (auto f = optionalKey(m, "enable_timeout_cycles")) p.enable_timeout_cycles = readInt(*f, -1000000, 100000000);
@@ -130,6 +131,8 @@ void readMonitor(const YamlField& m, fw::MonitorParams& p) {
   if (auto f = optionalKey(m, "probe_noise_time_s")) p.probe_noise_time_s = readDouble(*f, any);
   if (auto f = optionalKey(m, "probe_regime_factor")) p.probe_regime_factor = readDouble(*f, any);
   if (auto f = optionalKey(m, "probe_drop_fraction")) p.probe_drop_fraction = readDouble(*f, any);
+  if (auto f = optionalKey(m, "encoder_noise_counts")) p.encoder_noise_counts = readDouble(*f, any);
+  if (auto f = optionalKey(m, "frozen_noise_probability")) p.frozen_noise_probability = readDouble(*f, any);
   check(m, [&] { fw::validate(p); });
 }
 

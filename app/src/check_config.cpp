@@ -236,6 +236,16 @@ void printMonitor(Printer& p, const fw::MonitorParams& m) {
   p.kv("frozen_min_ref_speed_rad_s", num(m.frozen_min_ref_speed_rad_s));
   p.kv("jump_margin_rad", num(m.jump_margin_rad));
   p.kv("encoder_resolution_rad", num(m.encoder_resolution_rad));
+  p.kv("torque_resolution_Nm", list(m.torque_resolution_Nm));
+  p.kv("probe_ratio_margin", num(m.probe_ratio_margin));
+  p.kv("probe_boost_margin", num(m.probe_boost_margin));
+  p.kv("probe_noise_sigmas", num(m.probe_noise_sigmas));
+  p.kv("probe_noise_time_s", num(m.probe_noise_time_s));
+  p.kv("probe_regime_factor", num(m.probe_regime_factor));
+  p.kv("probe_drop_fraction", num(m.probe_drop_fraction));
+  p.kv("frozen_min_counts", num(m.frozen_min_counts));
+  p.kv("encoder_noise_counts", num(m.encoder_noise_counts));
+  p.kv("frozen_noise_probability", num(m.frozen_noise_probability));
   p.close();
 }
 

@@ -123,6 +123,9 @@ FirmwareLoop::FirmwareLoop(const config::Scenario& s, const LoopOptions& o) {
     config.monitor.torque_resolution_Nm[j] = std::max(config.monitor.torque_resolution_Nm[j], step_Nm);
   }
   config.monitor.encoder_resolution_rad = std::max(config.monitor.encoder_resolution_rad, count_rad);
+  // The encoders' noise (a datasheet figure: no CiA 402 object reports it): the simulated plant's
+  // when the drives are simulated; over SocketCAN only the fault_monitor key.
+  if (sim_plant) config.monitor.encoder_noise_counts = std::max(config.monitor.encoder_noise_counts, s.simOptions().encoder_noise_counts);
   fw::AssemblyOptions ao;
   ao.controller = o.controller;
   ao.horizon_s = o.horizon_s > 0.0 ? o.horizon_s : s.experiment.duration_s;

@@ -121,7 +121,14 @@ SoakResult runSoak(const config::Scenario& base, const SoakOptions& o) {
     } catch (const std::exception& e) {
       u.error = e.what();
     }
-    if (u.m.detected_at_s >= 0.0) ++detected;
+    if (u.m.detected_at_s >= 0.0) {
+      ++detected;
+      // At once, not only in the summary: a soak stopped early still says what it found.
+      if (o.progress) {
+        std::fprintf(stderr, "soak: segment %d: false %s on joint %d at %.4f s\n", u.g.index, u.m.detected_code.c_str(),
+                     u.m.detected_joint, u.m.detected_at_s);
+      }
+    }
     const int n = ++done;
     if (o.progress && (n % every == 0 || n == r.segments)) {
       std::fprintf(stderr, "soak: %d of %d segments, %d false detections, %.0f s wall\n", n, r.segments, detected.load(),

@@ -6,6 +6,7 @@
 #include "tdvdc/firmware/filters.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -90,9 +91,25 @@ void validate(const MonitorParams& p) {
           "a speed > 0 rad/s");
   require(p.frozen_min_counts >= 0.0 && p.frozen_min_counts <= 1000.0, "frozen_min_counts", p.frozen_min_counts,
           "a number of encoder counts in [0, 1000]");
+  require(p.encoder_noise_counts >= 0.0 && p.encoder_noise_counts <= 100.0, "encoder_noise_counts", p.encoder_noise_counts,
+          "an RMS in [0, 100] counts (0 = none)");
+  require(p.frozen_noise_probability > 0.0 && p.frozen_noise_probability < 0.5, "frozen_noise_probability",
+          p.frozen_noise_probability, "a probability in (0, 0.5)");
+  require(noiseRunCycles(p.encoder_noise_counts, p.frozen_noise_probability) <= 100000, "encoder_noise_counts",
+          p.encoder_noise_counts, "a noise whose live-encoder run (frozen_noise_probability) is at most 100000 cycles");
   require(p.jump_margin_rad > 0.0, "jump_margin_rad", p.jump_margin_rad, "an angle > 0 rad");
   require(p.encoder_resolution_rad >= 0.0 && p.encoder_resolution_rad < 0.1, "encoder_resolution_rad", p.encoder_resolution_rad,
           "an angle in [0, 0.1) rad (one encoder count; 0 = ideal)");
+}
+
+int noiseRunCycles(double noise_counts, double p) {
+  if (!(noise_counts > 0.0)) return 0;
+  // At a count's centre a reading stays put while |noise| < 1/2: P = erf(1 / (2 sqrt(2) sigma)).
+  const double p_stay = std::erf(0.5 / (std::sqrt(2.0) * noise_counts));
+  if (p_stay <= 0.0) return 2;
+  if (p_stay >= 1.0) return std::numeric_limits<int>::max();
+  // A run of L identical readings: L - 1 stays in a row.
+  return 1 + static_cast<int>(std::ceil(std::log(p) / std::log(p_stay)));
 }
 
 FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
@@ -103,6 +120,7 @@ FaultMonitor::FaultMonitor(const MonitorParams& params) : params_(params) {
   probe_noise_alpha_ = std::min(1.0, params_.period_s / params_.probe_noise_time_s);
   steady_cycles_ = params_.probe_window_cycles + static_cast<int>(std::ceil(2.0 * params_.probe_learn_time_s / params_.period_s));
   drop_cycles_ = static_cast<int>(std::ceil(params_.probe_drop_fraction * params_.probe_window_cycles));
+  noise_run_cycles_ = noiseRunCycles(params_.encoder_noise_counts, params_.frozen_noise_probability);
   // The probe's phases are multiples of 2 pi / N: one table, no trigonometry per cycle.
   for (int i = 0; i < params_.probe_window_cycles; ++i) {
     const double phase = kTwoPi * static_cast<double>(i) / static_cast<double>(params_.probe_window_cycles);
@@ -187,7 +205,7 @@ void FaultMonitor::update(const MonitorInput& in, MonitorOutput& out) noexcept {
     detectDriveReported(j, d, passive, out);
     detectTorqueTracking(j, d, passive, have_command, answered, out);
     const bool probing = params_.actuator_effectiveness && params_.probe_amplitude_Nm[j] > 0.0 && !passive;
-    detectProbe(j, d, in.qd_ref_rad_s[j], in.saturated, probing && have_command, lag, answered, out);
+    detectProbe(in, j, d, probing && have_command, lag, answered, out);
     detectEncoder(j, d, in.qd_ref_rad_s[j], probing, out);
     if (!have_prev_[k] || d.position_rad != prev_position_[k]) moving_velocity_[k] = d.velocity_rad_s;
     have_prev_[k] = true;
@@ -222,17 +240,21 @@ void FaultMonitor::detectEffectiveness(const MonitorInput& in, MonitorOutput& ou
       // neighbouring joint jumps too. Tell them apart by the readings: a joint that should move
       // and whose position has not changed in any sample of d's confirmation is a sensing fault
       // (unobservable: stop), not joint j's actuator (passive: continue without it).
-      const int frozen = frozenReading(in);
+      // A joint that should move and has read the same since before the confirmation, but not
+      // long enough to tell a frozen encoder from a stuck joint: wait (the count stays).
+      bool pending = false;
+      const int frozen = frozenReading(in, pending);
       if (frozen >= 0) {
         raise(FaultCode::kEncoderFrozen, frozen, out);
-      } else {
+      } else if (!pending) {
         raise(FaultCode::kActuatorIneffective, j, out);
       }
     }
   }
 }
 
-int FaultMonitor::frozenReading(const MonitorInput& in) const noexcept {
+int FaultMonitor::frozenReading(const MonitorInput& in, bool& pending) const noexcept {
+  pending = false;
   if (!params_.encoder_plausibility) return -1;
   int best = -1;
   for (int i = 0; i < kNumJoints; ++i) {
@@ -243,12 +265,20 @@ int FaultMonitor::frozenReading(const MonitorInput& in) const noexcept {
     const double res = params_.encoder_resolution_rad;
     const double mv = std::abs(moving_velocity_[k]);
     const double speed = std::max(std::abs(in.qd_ref_rad_s[i]), mv > 2.0 * res / params_.period_s ? mv : 0.0);
-    const bool should_move = speed > 3.0 * res / (params_.effectiveness_cycles * params_.period_s);
-    if (inMask(in.passive, i) || !should_move) continue;
+    if (inMask(in.passive, i)) continue;
     // unchanged_count_ is this joint's run of identical readings up to the last sample (updated
     // after this detector in update()): +1 for the sample of this cycle.
-    if (unchanged_count_[k] + 1 < params_.effectiveness_cycles) continue;
-    if (best < 0 || unchanged_count_[k] > unchanged_count_[static_cast<std::size_t>(best)]) best = i;
+    const int run = unchanged_count_[k] + 1;
+    if (run < params_.effectiveness_cycles) continue;
+    // Implausible once the run spans three counts of that motion. No wait for the noise's flicker
+    // here: an actuator verdict is pending, and the freeze is its cause when the reading stopped
+    // while the joint moved (a joint whose actuator fails decelerates and keeps reading).
+    const double run_s = static_cast<double>(run) * params_.period_s;
+    if (speed * run_s > params_.frozen_min_counts * res) {
+      if (best < 0 || unchanged_count_[k] > unchanged_count_[static_cast<std::size_t>(best)]) best = i;
+    } else if (std::abs(in.qd_ref_rad_s[i]) > params_.frozen_min_ref_speed_rad_s) {
+      pending = true;
+    }
   }
   return best;
 }
@@ -311,8 +341,10 @@ void FaultMonitor::detectTorqueTracking(int j, const DriveSample& d, bool passiv
   if (residual_count_[k] >= params_.torque_residual_cycles) raise(FaultCode::kTorqueTrackingResidual, j, out);
 }
 
-void FaultMonitor::detectProbe(int j, const DriveSample& d, double qd_ref_rad_s, JointMask saturated, bool judge,
-                               int lag, const JointVec& answered, MonitorOutput& out) noexcept {
+void FaultMonitor::detectProbe(const MonitorInput& in, int j, const DriveSample& d, bool judge, int lag,
+                               const JointVec& answered, MonitorOutput& out) noexcept {
+  const double qd_ref_rad_s = in.qd_ref_rad_s[j];
+  const JointMask saturated = in.saturated;
   // d's probe: demodulate the velocity against the probe phase of the command it answers.
   const auto k = static_cast<std::size_t>(j);
   bool probe_flags = false;
@@ -369,10 +401,15 @@ void FaultMonitor::detectProbe(int j, const DriveSample& d, double qd_ref_rad_s,
     // No response: a dead actuator, or an encoder that stopped reporting the motion. A reading
     // that has not changed since the last sample may be either: wait (the window stays flagged)
     // until it moves (the actuator) or stays put for frozen_confirm_cycles (the encoder).
+    // Another joint's frozen encoder upsets this one's response too: blame (or wait for) that first.
     const bool still = params_.encoder_plausibility && unchanged_count_[k] > 0;
-    if (params_.encoder_plausibility && unchanged_count_[k] >= params_.frozen_confirm_cycles) {
+    bool pending = false;
+    const int frozen = frozenReading(in, pending);
+    if (params_.encoder_plausibility && unchanged_count_[k] >= std::max(params_.frozen_confirm_cycles, noise_run_cycles_)) {
       raise(FaultCode::kEncoderFrozen, j, out);
-    } else if (!still) {
+    } else if (frozen >= 0 && frozen != j) {
+      raise(FaultCode::kEncoderFrozen, frozen, out);
+    } else if (!still && !pending) {
       raise(FaultCode::kActuatorIneffective, j, out);
     }
   }
@@ -461,7 +498,9 @@ void FaultMonitor::detectEncoder(int j, const DriveSample& d, double qd_ref_rad_
       probing && g0_known_[k] ? 2.0 / 3.14159265358979323846 * std::hypot(g0_re_[k], g0_im_[k]) * params_.probe_amplitude_Nm[j] : 0.0;
   frozen_motion_rad_[k] = unchanged ? frozen_motion_rad_[k] + std::max(std::abs(qd_ref_rad_s), probe_speed_rad_s) * params_.period_s : 0.0;
   const bool spans_counts = frozen_motion_rad_[k] >= params_.frozen_min_counts * params_.encoder_resolution_rad;
-  if (frozen_count_[k] >= params_.frozen_cycles[k] && spans_counts) raise(FaultCode::kEncoderFrozen, j, out);
+  if (frozen_count_[k] >= std::max(params_.frozen_cycles[k], noise_run_cycles_) && spans_counts) {
+    raise(FaultCode::kEncoderFrozen, j, out);
+  }
   const double expected = 0.5 * (d.velocity_rad_s + prev_velocity_[k]) * params_.period_s;
   if (std::abs(d.position_rad - prev_position_[k] - expected) > params_.jump_margin_rad) {
     raise(FaultCode::kEncoderJump, j, out);

@@ -153,7 +153,19 @@ struct MonitorParams {
   // stayed identical through its confirmation although it moves faster than one count per d
   // window (resolution / (effectiveness_cycles T)) is blamed on its encoder (kEncoderFrozen).
   double encoder_resolution_rad = 0.0;
+  // The encoders' noise [counts RMS] before rounding; 0: none (or not known). A live encoder on a
+  // joint that is stuck (a capped or dead actuator held by friction) still flickers between
+  // counts; a frozen one never does. Every "frozen" verdict (d's and e's) then also needs a run
+  // of identical readings that a live encoder at this noise shows with probability below
+  // frozen_noise_probability, at its worst (the joint at a count's centre): 38 cycles at 0.5
+  // counts, 16 at 1 (docs/fault_monitor.md, "Stuck or frozen").
+  double encoder_noise_counts = 0.0;
+  double frozen_noise_probability = 1e-6;
 };
+
+// The shortest run of identical readings that a live encoder with this noise [counts RMS] shows
+// with probability below p when its joint does not move (0 without noise).
+[[nodiscard]] int noiseRunCycles(double noise_counts, double p);
 
 // Throws std::invalid_argument naming the parameter, the value and the allowed range.
 void validate(const MonitorParams& params);
@@ -193,7 +205,9 @@ class FaultMonitor {
   // c: stale feedback and boot timeout; returns whether joint j's sample is new.
   // The joint (0-based) whose reading has stayed identical through d's confirmation although its
   // reference moves, the longest such run first; -1 if none (detector e's evidence, shared with d).
-  [[nodiscard]] int frozenReading(const MonitorInput& in) const noexcept;
+  // The joint whose reading is implausibly frozen (>= 0), or -1; `pending`: some joint that
+  // should move has read the same through d's confirmation, too briefly yet to tell.
+  [[nodiscard]] int frozenReading(const MonitorInput& in, bool& pending) const noexcept;
   bool detectFreshness(int j, const DriveSample& d, MonitorOutput& out) noexcept;
   // a: the drive's fault bit or EMCY / error code.
   void detectDriveReported(int j, const DriveSample& d, bool passive, MonitorOutput& out) noexcept;
@@ -201,8 +215,8 @@ class FaultMonitor {
   void detectTorqueTracking(int j, const DriveSample& d, bool passive, bool have_command, const JointVec& answered,
                             MonitorOutput& out) noexcept;
   // d's probe: demodulates (when `judge`), counts unchanged readings, raises on a flagged window.
-  void detectProbe(int j, const DriveSample& d, double qd_ref_rad_s, JointMask saturated, bool judge, int lag,
-                   const JointVec& answered, MonitorOutput& out) noexcept;
+  void detectProbe(const MonitorInput& in, int j, const DriveSample& d, bool judge, int lag, const JointVec& answered,
+                   MonitorOutput& out) noexcept;
   // d's probe over one whole unclamped window: ratio and boost, learning, true when confirmed bad.
   bool judgeProbeWindow(int j, MonitorOutput& out) noexcept;
   // e: frozen reading while the joint must move (reference speed or `probing`), and jumps.
@@ -249,6 +263,7 @@ class FaultMonitor {
   std::array<std::uint64_t, kNumJoints> comfortable_cycle_{};  // the last window whose response was comfortable
   std::array<int, kNumJoints> drop_{};  // this fall below the tight threshold: 0 none yet, 1 abrupt, -1 slow
   int drop_cycles_ = 0;                 // probe_drop_fraction of the window
+  int noise_run_cycles_ = 0;            // noiseRunCycles(encoder_noise_counts, frozen_noise_probability)
   double probe_learn_alpha_ = 0.0;
   double probe_noise_alpha_ = 0.0;
   std::array<double, kMaxProbeWindow> sin_table_{}, cos_table_{};  // sin, cos(2 pi i / N)
