@@ -254,8 +254,10 @@ fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string
   c.nominal_model = loadModelAt(requireKey(models, "nominal"), c.nominal_model_path);
 
   if (auto f = optionalKey(root, "fault_handling")) {
-    c.fault_handling = readChoice(*f, {"known_instant", "monitor"}) == "monitor" ? fw::FaultHandling::kMonitor
-                                                                                 : fw::FaultHandling::kKnownInstant;
+    const std::string h = readChoice(*f, {"known_instant", "known_instant_checked", "monitor"});
+    c.fault_handling = h == "monitor"                 ? fw::FaultHandling::kMonitor
+                       : h == "known_instant_checked" ? fw::FaultHandling::kKnownInstantChecked
+                                                      : fw::FaultHandling::kKnownInstant;
   }
   c.monitor.period_s = c.period_s;
   c.modes.period_s = c.period_s;

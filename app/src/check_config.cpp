@@ -354,7 +354,9 @@ void printScenario(Printer& p, const cfg::Scenario& s) {
   p.kv("passive_velocity_filter_hz", num(f.task.passive_velocity_filter_hz));
   p.kv("acceleration_filter_hz", num(f.task.acceleration_filter_hz));
   p.close();
-  p.kv("fault_handling", f.fault_handling == fw::FaultHandling::kMonitor ? "monitor" : "known_instant");
+  p.kv("fault_handling", f.fault_handling == fw::FaultHandling::kMonitor                ? "monitor"
+                         : f.fault_handling == fw::FaultHandling::kKnownInstantChecked ? "known_instant_checked"
+                                                                                       : "known_instant");
   printMonitor(p, f.monitor);
   p.open("reactions");
   std::string policies = "[";

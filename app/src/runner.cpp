@@ -23,7 +23,8 @@ bool isDead(sim::FaultKind k) {
 // When the faults happen, and what the controller is told of them. known_instant: the controller
 // learns of a dead actuator at the instant it dies (docs/derivations.md §13.5; other fault kinds
 // are not acted on). monitor: the fault monitor detects, the mode machine reacts (underactuated,
-// or a safe stop) after the feasibility check.
+// or a safe stop) after the feasibility check. known_instant_checked: told at the instant, and
+// the mode machine reacts as with monitor.
 struct FaultSchedule {
   std::vector<std::pair<long, int>> switches;  // (cycle, 0-based joint), known_instant only
   double first_fault_s = -1.0;                 // < 0: none
@@ -45,12 +46,12 @@ FaultSchedule scheduleFaults(const config::Scenario& s, bool use_monitor) {
 // cycle's time, before the bus exchange integrates the period), then summarised.
 class RunMeter {
  public:
-  RunMeter(const config::Scenario& s, FirmwareLoop& fl, bool use_monitor, long steps, long fault_cycle, int record_every,
+  RunMeter(const config::Scenario& s, FirmwareLoop& fl, bool use_modes, long steps, long fault_cycle, int record_every,
            RunResult& result)
       : s_(s),
         fl_(fl),
         drives_(*fl.simulated()),
-        use_monitor_(use_monitor),
+        use_modes_(use_modes),
         fault_cycle_(fault_cycle),
         record_every_(record_every),
         plant_chain_(fw::makeChain(s.plant.model)),
@@ -78,7 +79,7 @@ class RunMeter {
   const config::Scenario& s_;
   FirmwareLoop& fl_;
   const sim::SimulatedDrives& drives_;
-  const bool use_monitor_;
+  const bool use_modes_;  // a mode machine decides (monitor, known_instant_checked)
   const long fault_cycle_;
   const int record_every_;
   const fw::Chain plant_chain_;
@@ -140,7 +141,7 @@ void RunMeter::afterCompute(long k, double t) {
   for (int j = 0; j < fw::kNumJoints; ++j) {
     if (fw::inMask(newly, j)) q_at_fault_[j] = q_true[j];
   }
-  if (use_monitor_) noteModes(k, t);
+  if (use_modes_) noteModes(k, t);
 
   const fw::Vec3 p_true = fw::flangePose(plant_chain_, q_true).translation();
   if (k == stop_cycle_) {
@@ -235,14 +236,16 @@ bool RunMeter::afterExchange(long k, double t) {
 void RunMeter::finish(long n) {
   const double T = s_.firmware.period_s;
   // known_instant has no mode machine: its mode follows from the passive set.
-  if (!use_monitor_) m_.final_mode = fw::modeName(passive_ == fw::kNoJoints ? fw::Mode::kFullyActuated : fw::Mode::kUnderactuated);
+  if (!use_modes_) m_.final_mode = fw::modeName(passive_ == fw::kNoJoints ? fw::Mode::kFullyActuated : fw::Mode::kUnderactuated);
   for (int a = 0; a < 3; ++a) m_.rmse_m[static_cast<std::size_t>(a)] = std::sqrt(sum_sq_[static_cast<std::size_t>(a)] / std::max(1L, n));
   if (qdd_n_ > 0) m_.qdd_estimate_rms_rad_s2 = std::sqrt(qdd_sq_ / static_cast<double>(qdd_n_));
   m_.post_fault_cart_rmse_m = post_n_ > 0 ? std::sqrt(post_sq_ / static_cast<double>(post_n_)) : 0.0;
   // No post-fault window (no fault, a fault after the end, or a divergence before it): nothing
   // to score (NaN: null in results.json), rather than a 0 that reads as perfect.
   const bool diverged_before_fault = !m_.finite && n <= fault_cycle_;
-  if (fault_cycle_ >= n) {
+  // A safe stop from the fault's own cycle (known_instant_checked: the task infeasible with the
+  // dead joint) leaves no tracking after the fault either.
+  if (fault_cycle_ >= n || (post_n_ == 0 && stop_cycle_ >= 0)) {
     m_.post_fault_cart_rmse_m = std::numeric_limits<double>::quiet_NaN();
     m_.post_fault_cart_max_m = std::numeric_limits<double>::quiet_NaN();
     m_.max_active_err_after_fault_rad = std::numeric_limits<double>::quiet_NaN();
@@ -282,6 +285,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   result.controller = name;
   const auto wall0 = std::chrono::steady_clock::now();
   const bool use_monitor = s.firmware.fault_handling == fw::FaultHandling::kMonitor;
+  const bool use_modes = s.firmware.fault_handling != fw::FaultHandling::kKnownInstant;
   LoopOptions lo;
   lo.controller = controllerKind(s, name);
   lo.flight_recorder = use_monitor && !flight_dir.empty();
@@ -296,7 +300,7 @@ RunResult runController(const config::Scenario& s, const std::string& name, int 
   const FaultSchedule faults = scheduleFaults(s, use_monitor);
   result.metrics.fault_time_s = faults.first_fault_s;
   const long fault_cycle = faults.first_fault_s < 0.0 ? steps : static_cast<long>(std::llround(faults.first_fault_s / T));
-  RunMeter meter(s, fl, use_monitor, steps, fault_cycle, record_every, result);
+  RunMeter meter(s, fl, use_modes, steps, fault_cycle, record_every, result);
   long k = 0;
   for (; k < steps; ++k) {
     const double t = static_cast<double>(k) * T;

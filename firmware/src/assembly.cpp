@@ -114,10 +114,14 @@ FirmwareAssembly::FirmwareAssembly(const FirmwareConfig& config, const TaskPath&
     mp.period_s = T;
     mp.torque_feedback_delay_cycles = options_.command_latency_cycles;
     monitor_ = std::make_unique<FaultMonitor>(mp);
+  }
+  if (config_.fault_handling != FaultHandling::kKnownInstant) {
+    // The mode machine and its feasibility check: behind the monitor, or fed by forcePassive
+    // (kKnownInstantChecked).
     config_.modes.period_s = T;
     modes_ = std::make_unique<ModeMachine>(config_.modes);
     feasibility_ = std::make_unique<TaskFeasibility>(*model_, *task_, options_.horizon_s, config_.feasibility);
-    if (options_.flight_recorder) {
+    if (options_.flight_recorder && monitor_ != nullptr) {
       recorder_ = std::make_unique<FlightRecorder>(records(config_.flight_recorder.history_s, T) +
                                                    cycle_params.flight_post_trigger_records);
     }

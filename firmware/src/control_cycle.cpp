@@ -22,8 +22,8 @@ ControlCycle::ControlCycle(Controller& controller, JointReferenceSource& task, F
       modes_(modes),
       recorder_(recorder),
       params_(params) {
-  if ((monitor == nullptr) != (modes == nullptr)) {
-    throw std::invalid_argument("control cycle: the fault monitor and the mode machine go together (both or neither)");
+  if (monitor != nullptr && modes == nullptr) {
+    throw std::invalid_argument("control cycle: a fault monitor needs the mode machine");
   }
   if (!(params.period_s > 0.0)) throw std::invalid_argument("control cycle: period_s must be > 0");
   alpha_v_ = lowPassGain(params.velocity_filter_hz, params.period_s);
@@ -75,7 +75,7 @@ void ControlCycle::forcePassive(JointMask passive) noexcept { forced_ = static_c
 
 bool ControlCycle::operatorReset(JointMask rejoin) noexcept {
   if (modes_ == nullptr || !modes_->operatorReset(rejoin)) return false;
-  monitor_->reset();
+  if (monitor_ != nullptr) monitor_->reset();
   stopping_ = false;
   first_fault_ = {};
   warnings_ = 0;
@@ -114,7 +114,29 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
     changed_ = static_cast<JointMask>(changed ? (changed_ | (1u << j)) : (changed_ & ~(1u << j)));
     prev_q_rad_[j] = q_[j];
   }
-  if ((forced_ & ~passive_) != 0) applyPassive(static_cast<JointMask>(passive_ | forced_));
+  if (modes_ == nullptr) {
+    if ((forced_ & ~passive_) != 0) applyPassive(static_cast<JointMask>(passive_ | forced_));
+  } else if (monitor_ == nullptr) {
+    // Known instant, checked: the announced faults are this cycle's events (the mode machine runs
+    // once a cycle, here, before the task and the controller, so a safe stop or the
+    // underactuated mode starts in the very cycle, as with the unchecked switch).
+    int n = 0;
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (inMask(forced_, j) && !inMask(modes_->passive(), j) && n < kMaxEvents) {
+        FaultEvent& e = events_[static_cast<std::size_t>(n++)];
+        e = FaultEvent{};
+        e.code = FaultCode::kDriveReportedFault;
+        e.joint = j;
+        e.cycle = cycle_;
+        if (first_fault_.code == FaultCode::kNone) first_fault_ = e;
+      }
+    }
+    feasibility_.t_s = t_s;
+    feasibility_.last = InfeasibleReason::kNone;
+    decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
+    if (decision_.mode_changed && decision_.cause == FaultCode::kTaskInfeasible) infeasible_reason_ = feasibility_.last;
+    applyDecision(false);  // as the unchecked switch: the torque of the last period was delivered
+  }
   if (rejoin_pending_) {
     // Bumpless re-enable: the controller restarts from the measured state (its TDE from the
     // torque the arm receives now: none where a drive was off) and the task's reference from
@@ -204,28 +226,9 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     feasibility_.last = InfeasibleReason::kNone;
     decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
     if (decision_.mode_changed && decision_.cause == FaultCode::kTaskInfeasible) infeasible_reason_ = feasibility_.last;
-    // The controller's passive set: the dead actuators, and while stopping the drives that are
-    // disabled as well (no torque reaches those joints).
-    const JointMask dead = stopping_ || decision_.safe_stop_started
-                               ? static_cast<JointMask>(decision_.passive | decision_.unobservable)
-                               : decision_.passive;
-    if (dead != passive_) {
-      const JointMask newly = static_cast<JointMask>(dead & ~passive_);
-      applyPassive(dead);
-      if (newly != kNoJoints) {
-        // The dead actuators delivered nothing since they died: the TDE must not count it.
-        JointVec applied = out_.tau_Nm;
-        for (int j = 0; j < kNumJoints; ++j) {
-          if (inMask(dead, j)) applied[j] = 0.0;
-        }
-        controller_.setAppliedTorque(applied);
-      }
-    }
-    if (decision_.safe_stop_started) {
-      stopping_ = true;
-      q_stop_ = q_;
-      qd_stop_ = qd_;
-    }
+    applyDecision(true);
+  }
+  if (modes_ != nullptr) {
     cmd.enable = decision_.enable;
     cmd.brake = decision_.brake;
   }
@@ -233,7 +236,7 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     cmd.enable = kNoJoints;
     cmd.brake = kAll;
   }
-  if (monitor_ != nullptr && !drives_off) holdUnobservable(cmd);
+  if (modes_ != nullptr && !drives_off) holdUnobservable(cmd);
   for (int j = 0; j < kNumJoints; ++j) {
     if (!inMask(cmd.enable, j)) cmd.tau_Nm[j] = 0.0;  // zero torque where the drive is off, this cycle
     if (inMask(cmd.enable, j) && !inMask(passive_, j)) last_tau_Nm_[j] = cmd.tau_Nm[j];
@@ -250,6 +253,31 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     if (hard_events > 0) recorder_->freeze(params_.flight_post_trigger_records);  // a no-op while one is pending
   }
   ++cycle_;
+}
+
+void ControlCycle::applyDecision(bool zero_dead_torque) noexcept {
+  // The controller's passive set: the dead actuators, and while stopping the drives that are
+  // disabled as well (no torque reaches those joints).
+  const JointMask dead = stopping_ || decision_.safe_stop_started
+                             ? static_cast<JointMask>(decision_.passive | decision_.unobservable)
+                             : decision_.passive;
+  if (dead != passive_) {
+    const JointMask newly = static_cast<JointMask>(dead & ~passive_);
+    applyPassive(dead);
+    if (newly != kNoJoints && zero_dead_torque) {
+      // The dead actuators delivered nothing since they died: the TDE must not count it.
+      JointVec applied = out_.tau_Nm;
+      for (int j = 0; j < kNumJoints; ++j) {
+        if (inMask(dead, j)) applied[j] = 0.0;
+      }
+      controller_.setAppliedTorque(applied);
+    }
+  }
+  if (decision_.safe_stop_started) {
+    stopping_ = true;
+    q_stop_ = q_;
+    qd_stop_ = qd_;
+  }
 }
 
 void ControlCycle::holdUnobservable(CycleCommands& cmd) noexcept {

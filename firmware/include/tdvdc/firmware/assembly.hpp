@@ -6,7 +6,8 @@
 //     ControlModel       the nominal chain and the gamma-scaled chain, built once, shared (const)
 //     Controller         TD-VDC or a baseline, with its own workspace
 //     CartesianTask      on the shared model, with its own workspace
-//     FaultMonitor, ModeMachine, TaskFeasibility   (FaultHandling::kMonitor only)
+//     FaultMonitor       (FaultHandling::kMonitor only)
+//     ModeMachine, TaskFeasibility   (kMonitor and kKnownInstantChecked)
 //     FlightRecorder     (kMonitor and AssemblyOptions::flight_recorder only)
 //     ControlCycle       estimate | control | monitor over the parts above
 //
@@ -25,7 +26,7 @@ namespace tdvdc::fw {
 
 struct AssemblyOptions {
   ControllerKind controller = ControllerKind::kTdVdc;  // one the configuration lists
-  double horizon_s = 0.0;  // how far along the path the feasibility tables reach (> 0 with kMonitor)
+  double horizon_s = 0.0;  // how far along the path the feasibility tables reach (> 0 with a mode machine)
   // The cycles between a command and the drive applying it, as the bus declares it
   // (hal::DriveBus::commandLatencyCycles): the fault monitor compares measured torque with the
   // command that many cycles old.

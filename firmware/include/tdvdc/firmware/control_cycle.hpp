@@ -61,15 +61,18 @@ using DriveSamples = std::array<DriveSample, kNumJoints>;
 
 class ControlCycle {
  public:
-  // monitor and modes: both or neither (neither: nothing is detected; faults can only be
-  // announced with forcePassive, the paper's known-instant switch). feasibility and recorder
-  // are optional. Throws std::invalid_argument for monitor without modes or vice versa.
+  // monitor and modes: both, neither (nothing is detected; faults can only be announced with
+  // forcePassive, the paper's known-instant switch), or modes alone (known instant, checked: an
+  // announced fault goes to the mode machine, whose feasibility check decides between
+  // underactuated and a safe stop, in the cycle it is announced). feasibility and recorder are
+  // optional. Throws std::invalid_argument for a monitor without modes.
   ControlCycle(Controller& controller, JointReferenceSource& task, FaultMonitor* monitor, ModeMachine* modes,
                const TaskFeasibility* feasibility, FlightRecorder* recorder, const ControlCycleParams& params);
 
   // Start from the first sample: every controller, filter and machine back to start-up.
   void reset(const DriveSamples& first) noexcept;
-  // The paper's known-instant switch: these joints' actuators are dead from the next cycle on.
+  // The paper's known-instant switch: these joints' actuators are dead from the next cycle on
+  // (with modes alone: reported to the mode machine then, as a drive-reported fault).
   void forcePassive(JointMask passive) noexcept;
   // The operator's explicit reset (ModeMachine::operatorReset: accepted in latched and
   // underactuated only). On success, from the next cycle: the `rejoin` joints are re-enabled,
@@ -125,6 +128,9 @@ class ControlCycle {
   };
 
   void applyPassive(JointMask passive) noexcept;
+  // The mode machine's decision_ carried out: the controller's passive set (the TDE told that
+  // newly dead actuators delivered nothing when `zero_dead_torque`), the safe-stop capture.
+  void applyDecision(bool zero_dead_torque) noexcept;
   void fillRecord(const CycleCommands& cmd) noexcept;
 
   Controller& controller_;

@@ -48,6 +48,9 @@ struct ControllerGains {
 enum class FaultHandling : std::uint8_t {
   kKnownInstant,  // told when an actuator dies (the paper's assumption; ControlCycle::forcePassive)
   kMonitor,       // the fault monitor detects, the mode machine reacts
+  // Told when an actuator dies (as kKnownInstant), but the mode machine reacts as with kMonitor:
+  // the feasibility check decides between underactuated and a safe stop (no fault monitor).
+  kKnownInstantChecked,
 };
 
 // The Cartesian path the task follows: waypoints at a fixed flange orientation, on the IK branch
