@@ -11,6 +11,7 @@
 
 #include "config/config_error.hpp"
 #include "robustness.hpp"
+#include "runner.hpp"
 #include "test_support.hpp"
 
 namespace tdvdc {
@@ -93,6 +94,51 @@ TEST(RobustnessFamily, BadFamilyFilesAreRefusedAtTheirKey) {
   expectRefused("paths: [paper,", "paths: [papr,", "paths[0]");
   expectRefused("seed: 2026", "seeed: 2026", "seeed");
   expectRefused("scenario: paper_ur10_j5_1khz.yaml", "scenario: nosuch.yaml", "bases[2].scenario");
+  expectRefused("fault_handling: known_instant_checked", "fault_handling: monitor", "fault_handling");
+}
+
+
+// fault_handling: known_instant_checked (the shipped family's): a dead joint 4 carrying the wrist
+// is refused by the feasibility check (passive load) and the arm stops, where the unchecked
+// switch carries on into a divergence; a feasible dead joint 5 runs exactly as unchecked.
+const app::FamilyMember& member(const std::vector<app::FamilyMember>& all, const std::string& prefix) {
+  for (const app::FamilyMember& m : all) {
+    if (m.name.rfind(prefix + "_", 0) == 0) return m;
+  }
+  throw std::runtime_error("no member " + prefix);
+}
+
+TEST(RobustnessFamily, AnInfeasibleDeadJointStopsTheArmWhereTheUncheckedSwitchDiverges) {
+  const app::RobustnessFamily f = app::loadFamily(kFamily);
+  ASSERT_EQ(f.fault_handling, fw::FaultHandling::kKnownInstantChecked);
+  const std::vector<app::FamilyMember> all = app::drawMembers(f);
+  config::Scenario s = member(all, "m37").scenario;  // 10 kHz, joint 4 dies at 3.0 s, 2.2 kg payload
+  ASSERT_EQ(s.experiment.faults.size(), 1u);
+  ASSERT_EQ(s.experiment.faults[0].joint, 4);
+  s.experiment.duration_s = 3.8;
+  const app::RunMetrics checked = app::runController(s, "td_vdc", 1000).metrics;
+  EXPECT_TRUE(checked.finite);
+  EXPECT_EQ(checked.stop_cause, "task_infeasible");
+  EXPECT_EQ(checked.infeasible_reason, "passive_load");
+  EXPECT_NEAR(checked.stop_started_at_s, s.experiment.faults[0].at_s, s.firmware.period_s);  // in the cycle it died
+  EXPECT_EQ(checked.final_mode, "latched");
+  EXPECT_TRUE(std::isnan(checked.post_fault_cart_rmse_m));  // no tracking after the fault to score
+  EXPECT_LT(checked.max_joint_drift_after_stop_rad, 0.5);
+  s.firmware.fault_handling = fw::FaultHandling::kKnownInstant;
+  const app::RunMetrics unchecked = app::runController(s, "td_vdc", 1000).metrics;
+  EXPECT_FALSE(unchecked.finite);  // the passive wrist swings past 5x its speed limit at 3.4 s
+  EXPECT_EQ(unchecked.final_mode, "underactuated");
+
+  config::Scenario j5 = member(all, "m02").scenario;  // joint 5 at 1.3 s: feasible
+  ASSERT_EQ(j5.experiment.faults[0].joint, 5);
+  j5.experiment.duration_s = 2.0;
+  const app::RunMetrics a = app::runController(j5, "td_vdc", 1000).metrics;
+  j5.firmware.fault_handling = fw::FaultHandling::kKnownInstant;
+  const app::RunMetrics b = app::runController(j5, "td_vdc", 1000).metrics;
+  EXPECT_EQ(a.final_mode, "underactuated");
+  EXPECT_EQ(a.stop_cause, "none");
+  EXPECT_EQ(a.post_fault_cart_rmse_m, b.post_fault_cart_rmse_m);
+  EXPECT_EQ(a.max_active_err_after_tc_rad, b.max_active_err_after_tc_rad);
 }
 
 }  // namespace

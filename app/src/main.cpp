@@ -250,16 +250,41 @@ Command addTune(CLI::App& top) {
   auto o = std::make_shared<app::TuneOptions>();
   auto file = std::make_shared<std::string>();
   auto quiet = std::make_shared<bool>(false);
+  auto family = std::make_shared<std::string>();
   CLI::App* c = top.add_subcommand("tune", "the gain sweep behind a scenario's gains (docs/tuning.md)");
-  c->footer("Prints the candidates ranked and writes DIR/tuning_<controller>.json; exit 1 if no candidate is finite.");
-  c->add_option("--scenario", *file, "the scenario file")->type_name("FILE")->required();
+  c->footer("Prints the candidates ranked and writes DIR/tuning_<controller>.json; exit 1 if no candidate is finite\n"
+            "(with --family: if the best candidate's ranking member is not finite).");
+  CLI::Option* scenario_opt = c->add_option("--scenario", *file, "the scenario file")->type_name("FILE");
+  CLI::Option* family_opt =
+      c->add_option("--family", *family, "a robustness family: rank each candidate by its worst member (docs/tuning.md)")
+          ->type_name("FILE");
+  scenario_opt->excludes(family_opt);
+  CLI::Option* members_opt =
+      c->add_option("--members", o->members, "with --family: the family's first N members only (default: all)")
+          ->type_name("N")
+          ->check(app::wholeNumberIn(1, 100000));
+  CLI::Option* quantile_opt =
+      c->add_option("--quantile", o->quantile, "with --family: rank by the q-quantile member, q in (0, 1] (default 1: the worst)")
+          ->type_name("Q")
+          ->check(app::numberIn(0.0, 1.0));
+  c->add_option("--jobs", o->jobs, "worker threads (default 0: one per core)")->type_name("N")->check(app::wholeNumberIn(0, 1024));
   c->add_option("--controller", o->controller, "the controller to tune")
       ->type_name("td_vdc|smc_pflc|ctc|pd_g")
       ->required()
       ->check(app::oneOf({"td_vdc", "smc_pflc", "ctc", "pd_g"}));
   c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
   addQuiet(c, *quiet);
-  return {c, [o, file, quiet] {
+  return {c, [o, file, family, quiet, scenario_opt, family_opt, members_opt, quantile_opt] {
+            o->progress = app::Progress::wanted(*quiet);
+            if (!(o->quantile > 0.0)) {
+              throw app::UsageError("tune: --quantile: '" + quantile_opt->results().front() + "': expected a number in (0, 1] (1: the worst member)");
+            }
+            if (family_opt->count() > 0) return app::runFamilyTune(app::loadFamily(*family), *o);
+            if (scenario_opt->count() == 0) throw app::UsageError("tune: give --scenario FILE or --family FILE (one of them)");
+            if (members_opt->count() > 0 || quantile_opt->count() > 0) {
+              throw app::UsageError(std::string("tune: ") + (members_opt->count() > 0 ? "--members" : "--quantile") +
+                                    " is for --family only; allowed with --scenario: --controller, --out, --jobs, --quiet");
+            }
             const config::Scenario s = config::loadScenario(*file);
             warnTdeMargin(s);
             const std::vector<std::string> listed = s.firmware.controllers.names();
@@ -267,7 +292,6 @@ Command addTune(CLI::App& top) {
               throw app::UsageError("tune: --controller: '" + o->controller + "' is not listed in " + *file + " (listed: " +
                                     joined(listed) + ")");
             }
-            o->progress = app::Progress::wanted(*quiet);
             return app::runTune(s, *o);
           }};
 }
@@ -315,6 +339,12 @@ Command addRobustness(CLI::App& top) {
   c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
   addQuiet(c, *quiet);
   c->add_flag("--json", o->json, "print robustness.json's document on stdout instead of the table (notes go to stderr)");
+  c->add_option("--controllers", o->controllers, "comma-separated controllers to run (default: all the family lists)")
+      ->type_name("a,b,...");
+  c->add_option("--members", o->members,
+                "comma-separated members to run: indices (0-based), ranges a-b, names mNN or full (default: all)")
+      ->type_name("LIST");
+  c->add_flag("--series", o->series, "also write DIR/<member>/<controller>.csv (every 10th cycle, results_format.md)");
   return {c, [o, file, quiet] {
             const app::RobustnessFamily f = app::loadFamily(*file);
             o->progress = app::Progress::wanted(*quiet);

@@ -1,5 +1,5 @@
 // Set-up / study side only (not the real-time path): runs fn(i) for every i in [0, n) on up to
-// hardware_concurrency() threads, item i on thread i % threads (the calling thread takes the
+// hardware_concurrency() threads (or max_threads, if > 0), item i on thread i % threads (the calling thread takes the
 // strides of threads that could not be started). Every item runs even if another throws; the
 // first exception (lowest i) is rethrown once all threads have joined, so a failing run neither
 // terminates the process nor hides behind the others.
@@ -15,9 +15,10 @@
 namespace tdvdc::app {
 
 template <typename Fn>
-void parallelFor(std::size_t n, Fn&& fn) {
+void parallelFor(std::size_t n, Fn&& fn, std::size_t max_threads = 0) {
   if (n == 0) return;
-  const std::size_t threads = std::max<std::size_t>(1, std::min<std::size_t>(std::thread::hardware_concurrency(), n));
+  const std::size_t cores = max_threads > 0 ? max_threads : std::thread::hardware_concurrency();
+  const std::size_t threads = std::max<std::size_t>(1, std::min<std::size_t>(cores, n));
   std::vector<std::exception_ptr> errors(n);  // one slot per item: no sharing between threads
   const auto stride = [&](std::size_t w) {
     for (std::size_t i = w; i < n; i += threads) {

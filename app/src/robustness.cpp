@@ -10,6 +10,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "cli.hpp"
 #include "config/yaml_checked.hpp"
 #include "firmware_loop.hpp"
 #include "json_out.hpp"
@@ -87,7 +88,7 @@ RobustnessFamily loadFamily(const std::string& path) {
   const YamlField root = config::loadYamlFile(path);
   config::requireKeys(root, {"name", "description", "seed", "members", "controllers", "bases", "nominal_error", "payload_kg",
                              "encoder_bits", "encoder_noise_counts", "torque_quantum_Nm", "transport_delay_cycles",
-                             "dead_joints", "fault_time_s", "second_fault_share", "paths"});
+                             "dead_joints", "fault_time_s", "second_fault_share", "paths", "fault_handling"});
   RobustnessFamily f;
   f.source_path = path;
   f.name = config::readString(config::requireKey(root, "name"));
@@ -160,6 +161,10 @@ RobustnessFamily loadFamily(const std::string& path) {
     f.paths.push_back(config::readChoice(config::element(paths, i), {"paper", "further_out", "lower", "faster"}));
   }
   if (f.paths.empty()) config::fail(paths, "empty", "one or more of paper, further_out, lower, faster");
+  if (const auto fh = config::optionalKey(root, "fault_handling")) {
+    const std::string h = config::readChoice(*fh, {"known_instant", "known_instant_checked"});
+    f.fault_handling = h == "known_instant_checked" ? fw::FaultHandling::kKnownInstantChecked : fw::FaultHandling::kKnownInstant;
+  }
   return f;
 }
 
@@ -175,6 +180,7 @@ std::vector<FamilyMember> drawMembers(const RobustnessFamily& f) {
     const auto integer = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
     const FamilyBase& base = f.bases[pick(f.bases.size())];
     config::Scenario s = base.scenario;
+    if (f.fault_handling) s.firmware.fault_handling = *f.fault_handling;
     s.firmware.period_s = base.period_s;
     s.plant.sim.period_s = base.period_s;
     // The controllers' model: every link's mass (with its inertia), CoM and rotor, drawn per link.
@@ -251,17 +257,113 @@ std::vector<FamilyMember> drawMembers(const RobustnessFamily& f) {
   return out;
 }
 
-int runRobustness(const RobustnessFamily& family, const RobustnessOptions& options) {
-  const std::vector<FamilyMember> members = drawMembers(family);
+namespace {
+
+std::vector<std::string> splitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = s.find(',', start);
+    out.push_back(s.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) return out;
+    start = comma + 1;
+  }
+}
+
+// A whole number in [0, n) from `s`, or -1 if `s` is not all digits.
+long indexIn(const std::string& s) {
+  if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos) return -1;
+  return std::stol(s);
+}
+
+}  // namespace
+
+std::vector<std::size_t> selectMembers(const std::vector<FamilyMember>& members, const std::string& list) {
+  const std::size_t n = members.size();
+  const std::string allowed = "allowed: comma-separated member indices 0.." + std::to_string(n - 1) +
+                              ", ranges a-b of them, or member names (mNN or the full name, as the table prints them)";
+  std::vector<bool> chosen(n, false);
+  for (const std::string& item : splitCommas(list)) {
+    const auto bad = [&](const std::string& why) {
+      throw UsageError("robustness: --members: '" + item + "': " + why + "; " + allowed);
+    };
+    if (item.empty()) bad("an empty item");
+    const std::size_t dash = item.find('-');
+    long lo = indexIn(item), hi = lo;
+    if (lo < 0 && dash != std::string::npos && dash > 0) {
+      lo = indexIn(item.substr(0, dash));
+      hi = indexIn(item.substr(dash + 1));
+      if (lo < 0 || hi < 0) bad("not a range of indices");
+      if (lo > hi) bad("a reversed range");
+    }
+    if (lo >= 0) {
+      if (static_cast<std::size_t>(hi) >= n) bad("the family has " + std::to_string(n) + " members");
+      for (long k = lo; k <= hi; ++k) chosen[static_cast<std::size_t>(k)] = true;
+      continue;
+    }
+    bool found = false;
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::string& name = members[k].name;
+      if (name == item || name.substr(0, name.find('_')) == item) {
+        chosen[k] = true;
+        found = true;
+      }
+    }
+    if (!found) bad("no member has that name");
+  }
+  std::vector<std::size_t> out;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (chosen[k]) out.push_back(k);
+  }
+  return out;
+}
+
+std::vector<std::string> selectControllers(const RobustnessFamily& family, const std::string& list) {
+  std::vector<bool> chosen(family.controllers.size(), false);
+  std::string listed;
+  for (const std::string& c : family.controllers) listed.append(listed.empty() ? "" : ", ").append(c);
+  for (const std::string& item : splitCommas(list)) {
+    const auto it = std::find(family.controllers.begin(), family.controllers.end(), item);
+    if (it == family.controllers.end()) {
+      throw UsageError("robustness: --controllers: '" + item + "' is not one of the family's controllers; allowed: " + listed);
+    }
+    chosen[static_cast<std::size_t>(it - family.controllers.begin())] = true;
+  }
+  std::vector<std::string> out;
+  for (std::size_t c = 0; c < chosen.size(); ++c) {
+    if (chosen[c]) out.push_back(family.controllers[c]);
+  }
+  return out;
+}
+
+int runRobustness(const RobustnessFamily& family_in, const RobustnessOptions& options) {
+  const std::vector<FamilyMember> drawn = drawMembers(family_in);
+  // A subset (--members, --controllers): the same members, drawn from the whole family, so that
+  // member k is the same run with or without the others.
+  RobustnessFamily family = family_in;
+  if (!options.controllers.empty()) family.controllers = selectControllers(family_in, options.controllers);
+  std::vector<FamilyMember> members;
+  if (options.members.empty()) {
+    members = drawn;
+  } else {
+    for (std::size_t k : selectMembers(drawn, options.members)) members.push_back(drawn[k]);
+  }
   const std::size_t nc = family.controllers.size(), n = members.size() * nc;
   std::vector<RunResult> results(n);
   std::vector<std::string> errors(n);
   const auto t0 = std::chrono::steady_clock::now();
+  if (options.series) std::filesystem::create_directories(options.out_dir);
   {
     Progress progress("robustness", n, "runs", options.progress);
     parallelFor(n, [&](std::size_t i) {
       try {
-        results[i] = runController(members[i / nc].scenario, family.controllers[i % nc], 50);
+        results[i] = runController(members[i / nc].scenario, family.controllers[i % nc], options.series ? 10 : 50);
+        if (options.series) {
+          const std::string dir = options.out_dir + "/" + members[i / nc].name;
+          std::filesystem::create_directories(dir);
+          writeSeriesCsv(results[i], dir + "/" + family.controllers[i % nc] + ".csv");
+          results[i].series = RunSeries{};  // written; the table needs the metrics only
+        }
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -294,10 +396,17 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
       }
       const RunMetrics& m = results[i].metrics;
       char cell[64];
-      std::snprintf(cell, sizeof cell, "%s%.4g / %.3g%s", m.finite ? "" : "!", 1e3 * m.post_fault_cart_rmse_m,
-                    1e3 * m.max_active_err_after_tc_rad, m.within_torque_limits ? "" : "*");
+      std::snprintf(cell, sizeof cell, "%s%s%.4g / %.3g%s", m.finite ? "" : "!", m.stop_started_at_s >= 0.0 ? "S" : "",
+                    1e3 * m.post_fault_cart_rmse_m, 1e3 * m.max_active_err_after_tc_rad, m.within_torque_limits ? "" : "*");
       emit(table, " %18s", cell);
-      jc[family.controllers[c]] = metricsJson(m);
+      Json mj = metricsJson(m);
+      if (m.stop_started_at_s >= 0.0) {  // a mode machine stopped the arm (known_instant_checked)
+        mj["stop_started_at_s"] = jsonNumber(m.stop_started_at_s);
+        mj["stop_cause"] = m.stop_cause;
+        mj["infeasible_reason"] = m.infeasible_reason;
+        mj["stopped_at_s"] = m.stopped_at_s < 0.0 ? Json(nullptr) : jsonNumber(m.stopped_at_s);
+      }
+      jc[family.controllers[c]] = mj;
     }
     emit(table, "\n");
     jm.push_back({{"name", members[k].name}, {"seed", members[k].seed}, {"drawn", members[k].summary},
@@ -306,11 +415,11 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
 
   // Summary per controller: worst, median, failures (not finite, or an error).
   Json js = Json::object();
-  emit(table, "\n%-10s %14s %14s %14s %14s %9s %9s %12s\n", "controller", "pf RMSe med", "pf RMSe worst", "err>tc med",
-              "err>tc worst", "finite", "in limits", "best of all");
+  emit(table, "\n%-10s %14s %14s %14s %14s %9s %9s %12s %7s\n", "controller", "pf RMSe med", "pf RMSe worst", "err>tc med",
+              "err>tc worst", "finite", "in limits", "best of all", "stops");
   for (std::size_t c = 0; c < nc; ++c) {
     std::vector<double> pf, err;
-    int not_finite = 0, clamped = 0, errs = 0, best = 0;
+    int not_finite = 0, clamped = 0, errs = 0, best = 0, stops = 0;
     for (std::size_t k = 0; k < members.size(); ++k) {
       const std::size_t i = k * nc + c;
       if (!errors[i].empty()) {
@@ -320,9 +429,12 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
       const RunMetrics& m = results[i].metrics;
       if (!m.finite) ++not_finite;
       if (!m.within_torque_limits) ++clamped;
-      pf.push_back(m.finite ? m.post_fault_cart_rmse_m : std::numeric_limits<double>::infinity());
+      if (m.stop_started_at_s >= 0.0) ++stops;
+      // A finite run without a post-fault figure (a safe stop at the fault) has no RMSe to rank.
+      const bool scored = !m.finite || !std::isnan(m.post_fault_cart_rmse_m);
+      if (scored) pf.push_back(m.finite ? m.post_fault_cart_rmse_m : std::numeric_limits<double>::infinity());
       err.push_back(m.finite ? m.max_active_err_after_tc_rad : std::numeric_limits<double>::infinity());
-      bool is_best = m.finite;
+      bool is_best = m.finite && scored;
       for (std::size_t o = 0; o < nc && is_best; ++o) {
         const std::size_t io = k * nc + o;
         if (o != c && errors[io].empty() && results[io].metrics.finite && results[io].metrics.post_fault_cart_rmse_m < m.post_fault_cart_rmse_m) is_best = false;
@@ -336,19 +448,24 @@ int runRobustness(const RobustnessFamily& family, const RobustnessOptions& optio
     };
     const auto worst = [](const std::vector<double>& v) -> double { return v.empty() ? std::nan("") : *std::max_element(v.begin(), v.end()); };
     const std::size_t total = members.size();
-    emit(table, "%-10s %11.4g mm %11.4g mm %9.3g mrad %9.3g mrad %5zu/%zu %5zu/%zu %8d/%zu\n", family.controllers[c].c_str(),
+    emit(table, "%-10s %11.4g mm %11.4g mm %9.3g mrad %9.3g mrad %5zu/%zu %5zu/%zu %8d/%zu %7d\n", family.controllers[c].c_str(),
                 1e3 * median(pf), 1e3 * worst(pf), 1e3 * median(err), 1e3 * worst(err), total - not_finite - errs, total,
-                total - clamped - errs, total, best, total);
+                total - clamped - errs, total, best, total, stops);
     js[family.controllers[c]] = {
         {"post_fault_cart_rmse_m", {{"median", jsonNumber(median(pf))}, {"worst", jsonNumber(worst(pf))}}},
         {"max_active_err_after_tc_rad", {{"median", jsonNumber(median(err))}, {"worst", jsonNumber(worst(err))}}},
         {"failures", {{"not_finite", not_finite}, {"outside_torque_limits", clamped}, {"errors", errs}}},
         {"best_post_fault_rmse", best},
+        {"safe_stops", stops},
     };
   }
   emit(notes, "%zu members x %zu controllers in %.1f s wall\n", members.size(), nc, wall_s);
-  const Json j = {{"family", family.name}, {"source", family.source_path}, {"seed", family.seed},
-                  {"members", jm}, {"summary", js}, {"wall_s", wall_s}};
+  Json j = {{"family", family.name}, {"source", family.source_path}, {"seed", family.seed},
+            {"members", jm}, {"summary", js}, {"wall_s", wall_s}};
+  if (!options.members.empty() || !options.controllers.empty()) {
+    j["subset"] = {{"members", options.members.empty() ? std::string("all") : options.members},
+                   {"controllers", options.controllers.empty() ? std::string("all") : options.controllers}};
+  }
   std::filesystem::create_directories(options.out_dir);
   writeJsonFile(j, options.out_dir + "/robustness.json");
   if (options.json) std::fputs(jsonText(j).c_str(), stdout);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,10 @@ struct RobustnessFamily {
   double fault_min_s = 0.5, fault_max_s = 6.0;
   double second_fault_share = 0.2;               // members with a second dead actuator
   std::vector<std::string> paths{"paper"};       // paper, further_out, lower, faster
+  // Optional: how every member's firmware learns of the dead actuators (default: the base's).
+  // known_instant_checked: told at the instant, the feasibility check decides between
+  // underactuated and a safe stop.
+  std::optional<fw::FaultHandling> fault_handling;
 };
 
 // Throws ConfigError naming the file, line, key, value and what is allowed. Base scenario paths
@@ -54,8 +59,20 @@ struct FamilyMember {
 // same members. Throws ConfigError if a drawn path leaves the workspace (naming the member).
 std::vector<FamilyMember> drawMembers(const RobustnessFamily& family);
 
+// The members a `--members` list names (docs/cli.md "robustness"): comma-separated, each an index
+// k (0-based), a range a-b of indices, a member's "mNN" prefix or its full name; in family order,
+// each once. Throws UsageError naming the item and what is allowed.
+std::vector<std::size_t> selectMembers(const std::vector<FamilyMember>& members, const std::string& list);
+
+// The controllers a `--controllers` list names, in the family's order; each must be one of the
+// family's `controllers`. Throws UsageError naming the item and the family's list.
+std::vector<std::string> selectControllers(const RobustnessFamily& family, const std::string& list);
+
 struct RobustnessOptions {
   std::string out_dir;
+  std::string controllers;  // --controllers: a subset of the family's (empty: all)
+  std::string members;      // --members: a subset of the members (empty: all), selectMembers()
+  bool series = false;      // --series: DIR/<member>/<controller>.csv, every 10th cycle
   bool progress = false;  // a progress line on stderr (Progress::wanted)
   bool json = false;      // robustness.json's document on stdout instead of the table (notes on stderr)
 };

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "cli.hpp"
 #include "json_out.hpp"
 #include "parallel_for.hpp"
 #include "progress.hpp"
@@ -19,33 +20,76 @@ namespace tdvdc::app {
 
 namespace {
 
-struct Candidate {
-  std::string label;  // the gains, as a YAML flow map
-  config::Scenario scenario;
-  double objective_rad = std::numeric_limits<double>::infinity();  // max active-joint error over [t_c, end]
-  double post_fault_rmse_m = std::numeric_limits<double>::infinity();
-  double t_c_s = 0.0;
-  bool finite = false;
-  bool converged = false;
-  bool within_limits = false;
-};
-
 std::string fmt(double v) {
   std::ostringstream os;
   os << v;
   return os.str();
 }
 
+// NaN (diverged before the fault, or a stop at it: nothing to score) ranks last.
+double score(double v) { return std::isnan(v) ? std::numeric_limits<double>::infinity() : v; }
+
+std::string candidateTable(const std::string& label, const TuneFigures& c) {
+  char line[256];
+  std::snprintf(line, sizeof line, "%-62s %7.3f %14.3e %16.5f %7s %7s %7s", label.c_str(), c.t_c_s, c.objective_rad,
+                1e3 * c.post_fault_rmse_m, c.finite ? "yes" : "NO", c.converged ? "yes" : "no", c.within_limits ? "yes" : "no");
+  return line;
+}
+
+Json figuresJson(const TuneFigures& c) {
+  return {
+      {"objective_rad", jsonNumber(c.objective_rad)},
+      {"post_fault_cart_rmse_m", jsonNumber(c.post_fault_rmse_m)},
+      {"t_c_s", jsonNumber(c.t_c_s)},
+      {"converged", c.converged},
+      {"finite", c.finite},
+      {"within_torque_limits", c.within_limits},
+  };
+}
+
+void writeJson(const Json& j, const std::string& out_dir, const std::string& controller, std::string& path) {
+  std::filesystem::create_directories(out_dir);
+  path = out_dir + "/tuning_" + controller + ".json";
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("cannot write " + path);
+  f << jsonText(j);
+  f.close();
+  if (!f) throw std::runtime_error("cannot write " + path);
+}
+
+}  // namespace
+
+TuneFigures tuneFigures(const RunMetrics& m) {
+  TuneFigures c;
+  c.finite = m.finite;
+  c.within_limits = m.within_torque_limits;
+  c.post_fault_rmse_m = m.post_fault_cart_rmse_m;
+  c.converged = m.converged;
+  c.t_c_s = m.t_c_s;
+  c.objective_rad = c.finite ? m.max_active_err_after_tc_rad : std::numeric_limits<double>::infinity();
+  return c;
+}
+
+// Lexicographic, the same for every controller (docs/tuning.md): finite, then settled before
+// the fault, then (among settled ones) within the torque limits, then the smallest max
+// active-joint error over [t_c, end], then the smallest post-fault Cartesian RMSe.
+bool betterFigures(const TuneFigures& x, const TuneFigures& y) {
+  if (x.finite != y.finite) return x.finite;
+  if (x.converged != y.converged) return x.converged;
+  // Staying within the limits is a virtue only in a controller that does the job: among
+  // candidates that never settle, a gentle one that loses the path must not beat one that
+  // saturates and comes closer.
+  if (x.converged && x.within_limits != y.within_limits) return x.within_limits;
+  if (x.objective_rad != y.objective_rad) return x.objective_rad < y.objective_rad;
+  return score(x.post_fault_rmse_m) < score(y.post_fault_rmse_m);
+}
+
 // The grids (docs/tuning.md). Shared lambda and the controllers' other settings stay as in the
 // scenario; only the listed gains are swept.
-std::vector<Candidate> grid(const config::Scenario& base, const std::string& name) {
-  std::vector<Candidate> out;
+std::vector<TuneCandidate> tuneGrid(const std::string& name) {
+  std::vector<TuneCandidate> out;
   auto add = [&](const std::string& label, const std::function<void(fw::ControllerGains&)>& set) {
-    Candidate c;
-    c.label = label;
-    c.scenario = base;
-    set(c.scenario.firmware.controllers);
-    out.push_back(std::move(c));
+    out.push_back({label, set});
   };
   if (name == "td_vdc") {
     for (double g : {0.5, 1.0, 1.5, 1.9}) {
@@ -101,80 +145,162 @@ std::vector<Candidate> grid(const config::Scenario& base, const std::string& nam
   return out;
 }
 
-}  // namespace
+
+std::vector<std::size_t> rankFamily(std::vector<FamilyCandidate>& cands, double quantile) {
+  // Each candidate's members worst first; the ranking member sits at the q-quantile.
+  std::vector<std::vector<std::size_t>> worst_first(cands.size());
+  std::vector<std::size_t> start(cands.size(), 0);
+  for (std::size_t i = 0; i < cands.size(); ++i) {
+    FamilyCandidate& c = cands[i];
+    std::vector<std::size_t>& w = worst_first[i];
+    for (std::size_t k = 0; k < c.members.size(); ++k) w.push_back(k);
+    std::stable_sort(w.begin(), w.end(), [&](std::size_t a, std::size_t b) { return betterFigures(c.members[b], c.members[a]); });
+    const std::size_t n = w.size();
+    // The q-quantile of n members best first is member ceil(q n) - 1; worst first, n - ceil(q n).
+    const auto q_n = static_cast<std::size_t>(std::ceil(quantile * static_cast<double>(n) - 1e-9));
+    start[i] = n - std::clamp<std::size_t>(q_n, 1, n);
+    c.ranking_member = n > 0 ? w[start[i]] : 0;
+    c.finite = c.settled = c.within_limits = 0;
+    for (const TuneFigures& f : c.members) {
+      c.finite += f.finite;
+      c.settled += f.converged;
+      c.within_limits += f.within_limits;
+    }
+  }
+  std::vector<std::size_t> order(cands.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    // The ranking members first, then the next better ones in turn: the members beyond the
+    // quantile never count.
+    const std::size_t na = worst_first[a].size(), nb = worst_first[b].size();
+    for (std::size_t ia = start[a], ib = start[b]; ia < na && ib < nb; ++ia, ++ib) {
+      const TuneFigures& x = cands[a].members[worst_first[a][ia]];
+      const TuneFigures& y = cands[b].members[worst_first[b][ib]];
+      if (betterFigures(x, y)) return true;
+      if (betterFigures(y, x)) return false;
+    }
+    return false;
+  });
+  return order;
+}
+
+std::vector<FamilyCandidate> tuneOnFamily(const std::vector<FamilyMember>& members, const std::string& controller,
+                                          const std::vector<TuneCandidate>& candidates, const TuneOptions& o) {
+  const std::size_t nm = members.size(), n = candidates.size() * nm;
+  std::vector<FamilyCandidate> cands(candidates.size());
+  for (std::size_t i = 0; i < cands.size(); ++i) {
+    cands[i].label = candidates[i].label;
+    cands[i].members.resize(nm);
+  }
+  {
+    Progress progress("tune " + controller, n, "runs", o.progress);
+    parallelFor(
+        n,
+        [&](std::size_t i) {
+          config::Scenario s = members[i % nm].scenario;
+          candidates[i / nm].set(s.firmware.controllers);
+          cands[i / nm].members[i % nm] = tuneFigures(runController(s, controller, 1000).metrics);
+          progress.tick();
+        },
+        o.jobs);
+  }
+  const std::vector<std::size_t> order = rankFamily(cands, o.quantile);
+  std::vector<FamilyCandidate> ranked;
+  ranked.reserve(order.size());
+  for (std::size_t i : order) ranked.push_back(std::move(cands[i]));
+  return ranked;
+}
+
+int runFamilyTune(const RobustnessFamily& family, const TuneOptions& o) {
+  if (std::find(family.controllers.begin(), family.controllers.end(), o.controller) == family.controllers.end()) {
+    std::string listed;
+    for (const std::string& c : family.controllers) listed.append(listed.empty() ? "" : ", ").append(c);
+    throw UsageError("tune: --controller: '" + o.controller + "' is not one of the family's controllers; allowed: " + listed);
+  }
+  std::vector<FamilyMember> members = drawMembers(family);
+  if (o.members < 0 || static_cast<std::size_t>(o.members) > members.size()) {
+    throw UsageError("tune: --members: '" + std::to_string(o.members) + "': the family has " + std::to_string(members.size()) +
+                     " members; allowed: 1.." + std::to_string(members.size()) + " (the first N), or leave it out for all");
+  }
+  if (o.members > 0) members.resize(static_cast<std::size_t>(o.members));
+  const std::vector<FamilyCandidate> ranked = tuneOnFamily(members, o.controller, tuneGrid(o.controller), o);
+
+  std::printf("tune %s on family %s: %zu candidates x %zu members; each ranked by its %s member (finite, settled before the\n"
+              "fault, (if settled) within torque limits, then max active-joint error over [t_c, end], then post-fault RMSe)\n",
+              o.controller.c_str(), family.name.c_str(), ranked.size(), members.size(),
+              o.quantile >= 1.0 ? "worst" : (fmt(o.quantile) + "-quantile").c_str());
+  std::printf("%-4s %-62s %7s %14s %16s %7s %7s %7s  %-36s %6s %6s %6s\n", "rank", "gains", "t_c [s]", "max|e_a| [rad]",
+              "post RMSe [mm]", "finite", "settled", "in lim", "ranking member", "finite", "settld", "in lim");
+  Json jc = Json::array();
+  for (std::size_t r = 0; r < ranked.size(); ++r) {
+    const FamilyCandidate& c = ranked[r];
+    const TuneFigures& w = c.members[c.ranking_member];
+    std::printf("%-4zu %s  %-36s %3d/%-2zu %3d/%-2zu %3d/%-2zu\n", r + 1, candidateTable(c.label, w).c_str(),
+                members[c.ranking_member].name.c_str(), c.finite, members.size(), c.settled, members.size(), c.within_limits,
+                members.size());
+    Json per = Json::array();
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      Json m = figuresJson(c.members[k]);
+      m["member"] = members[k].name;
+      per.push_back(m);
+    }
+    Json e = {{"rank", r + 1}, {"gains", c.label}, {"ranking_member", members[c.ranking_member].name}};
+    e.update(figuresJson(w));
+    e["members_finite"] = c.finite;
+    e["members_settled"] = c.settled;
+    e["members_within_torque_limits"] = c.within_limits;
+    e["members"] = per;
+    jc.push_back(e);
+  }
+  Json names = Json::array();
+  for (const FamilyMember& m : members) names.push_back(m.name);
+  const Json j = {{"family", family.name}, {"source", family.source_path}, {"controller", o.controller},
+                  {"quantile", o.quantile}, {"members", names}, {"candidates", jc}};
+  std::string path;
+  writeJson(j, o.out_dir, o.controller, path);
+  std::printf("best: %s (wrote %s)\n", ranked.front().label.c_str(), path.c_str());
+  return ranked.front().members[ranked.front().ranking_member].finite ? 0 : 1;
+}
 
 int runTune(const config::Scenario& s, const TuneOptions& o) {
   const auto listed = s.firmware.controllers.names();
   if (std::find(listed.begin(), listed.end(), o.controller) == listed.end()) {
     throw std::invalid_argument("tune: scenario " + s.name + " does not list controller '" + o.controller + "'");
   }
-  std::vector<Candidate> cands = grid(s, o.controller);
+  const std::vector<TuneCandidate> grid = tuneGrid(o.controller);
+  std::vector<TuneFigures> cands(grid.size());
   {  // the progress line ends before the table
     Progress progress("tune " + o.controller, cands.size(), "candidates", o.progress);
-    parallelFor(cands.size(), [&](std::size_t i) {
-      Candidate& c = cands[i];
-      const RunResult r = runController(c.scenario, o.controller, 10);
-      c.finite = r.metrics.finite;
-      c.within_limits = r.metrics.within_torque_limits;
-      c.post_fault_rmse_m = r.metrics.post_fault_cart_rmse_m;
-      c.converged = r.metrics.converged;
-      c.t_c_s = r.metrics.t_c_s;
-      c.objective_rad = c.finite ? r.metrics.max_active_err_after_tc_rad : std::numeric_limits<double>::infinity();
-      progress.tick();
-    });
+    parallelFor(
+        cands.size(),
+        [&](std::size_t i) {
+          config::Scenario c = s;
+          grid[i].set(c.firmware.controllers);
+          cands[i] = tuneFigures(runController(c, o.controller, 10).metrics);
+          progress.tick();
+        },
+        o.jobs);
   }
   std::vector<std::size_t> order(cands.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  // Lexicographic, the same for every controller (docs/tuning.md): finite, then settled before
-  // the fault, then (among settled ones) within the torque limits, then the smallest max
-  // active-joint error over [t_c, end], then the smallest post-fault Cartesian RMSe.
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    const Candidate& x = cands[a];
-    const Candidate& y = cands[b];
-    if (x.finite != y.finite) return x.finite;
-    if (x.converged != y.converged) return x.converged;
-    // Staying within the limits is a virtue only in a controller that does the job: among
-    // candidates that never settle, a gentle one that loses the path must not beat one that
-    // saturates and comes closer.
-    if (x.converged && x.within_limits != y.within_limits) return x.within_limits;
-    if (x.objective_rad != y.objective_rad) return x.objective_rad < y.objective_rad;
-    // NaN (diverged before the fault: nothing to score) ranks last, keeping the order strict.
-    const auto score = [](double v) { return std::isnan(v) ? std::numeric_limits<double>::infinity() : v; };
-    return score(x.post_fault_rmse_m) < score(y.post_fault_rmse_m);
-  });
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return betterFigures(cands[a], cands[b]); });
   std::printf("tune %s on %s: %zu candidates; ranked by finite, settled before the fault, (if settled) within torque limits,\n"
               "then max active-joint error over [t_c, end], then post-fault Cartesian RMSe\n",
               o.controller.c_str(), s.name.c_str(), cands.size());
   std::printf("%-4s %-62s %7s %14s %16s %7s %7s %7s\n", "rank", "gains", "t_c [s]", "max|e_a| [rad]", "post RMSe [mm]",
               "finite", "settled", "in lim");
-  for (std::size_t r = 0; r < order.size(); ++r) {
-    const Candidate& c = cands[order[r]];
-    std::printf("%-4zu %-62s %7.3f %14.3e %16.5f %7s %7s %7s\n", r + 1, c.label.c_str(), c.t_c_s, c.objective_rad,
-                1e3 * c.post_fault_rmse_m, c.finite ? "yes" : "NO", c.converged ? "yes" : "no", c.within_limits ? "yes" : "no");
-  }
-  std::filesystem::create_directories(o.out_dir);
-  const std::string path = o.out_dir + "/tuning_" + o.controller + ".json";
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error("cannot write " + path);
   Json json_cands = Json::array();
   for (std::size_t r = 0; r < order.size(); ++r) {
-    const Candidate& c = cands[order[r]];
-    json_cands.push_back({
-        {"rank", r + 1},
-        {"gains", c.label},
-        {"objective_rad", jsonNumber(c.objective_rad)},
-        {"post_fault_cart_rmse_m", jsonNumber(c.post_fault_rmse_m)},
-        {"t_c_s", jsonNumber(c.t_c_s)},
-        {"converged", c.converged},
-        {"finite", c.finite},
-        {"within_torque_limits", c.within_limits},
-    });
+    const TuneFigures& c = cands[order[r]];
+    std::printf("%-4zu %s\n", r + 1, candidateTable(grid[order[r]].label, c).c_str());
+    Json e = {{"rank", r + 1}, {"gains", grid[order[r]].label}};
+    e.update(figuresJson(c));
+    json_cands.push_back(e);
   }
   const Json j = {{"scenario", s.name}, {"controller", o.controller}, {"candidates", json_cands}};
-  f << jsonText(j);
-  f.close();
-  if (!f) throw std::runtime_error("cannot write " + path);
-  std::printf("best: %s (wrote %s)\n", cands[order[0]].label.c_str(), path.c_str());
+  std::string path;
+  writeJson(j, o.out_dir, o.controller, path);
+  std::printf("best: %s (wrote %s)\n", grid[order[0]].label.c_str(), path.c_str());
   return std::isfinite(cands[order[0]].objective_rad) ? 0 : 1;
 }
 

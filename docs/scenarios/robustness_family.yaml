@@ -23,3 +23,6 @@ dead_joints: [4, 5, 6]            # actuator_dead_reported
 fault_time_s: [0.5, 6.0]          # includes the start-up transient
 second_fault_share: 0.2           # a second dead actuator 0.5-1.5 s after the first
 paths: [paper, further_out, lower, faster]
+# Told at the instant (as the bases), but the mode machine's feasibility check decides between
+# underactuated and a safe stop (a dead joint 4 carries the wrist's load: a safe stop).
+fault_handling: known_instant_checked
