@@ -10,6 +10,7 @@
 #include "tdvdc/firmware/baselines.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
+#include "firmware_loop.hpp"
 #include "loop_fixture.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 #include "test_support.hpp"
@@ -134,6 +135,35 @@ TEST(NoAllocation, ControlCycleThroughDetectionSwitchSafeStopAndLatch) {
   EXPECT_EQ(count.frees(), 0);
   EXPECT_TRUE(saw[0] && saw[1] && saw[2] && saw[3]) << "every mode visited";
   EXPECT_TRUE(loop->recorder().frozen());
+}
+
+
+TEST(NoAllocation, KnownInstantCheckedThroughSwitchSafeStopAndLatch) {
+  // fault_handling: known_instant_checked: the announced dead actuators go to the mode machine in
+  // the cycle's estimate stage; joint 5 (feasible: underactuated), then joint 6 (a second passive
+  // joint: safe stop, then latched).
+  config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  s.firmware.fault_handling = fw::FaultHandling::kKnownInstantChecked;
+  s.experiment.faults.clear();
+  app::FirmwareLoop fl(s, app::LoopOptions{});
+  const double T = s.firmware.period_s;
+  bool saw[4] = {false, false, false, false};
+  fl.loop().compute(0.0, T);  // the first cycle outside the count
+  fl.loop().write();
+  test::CountAllocations count;
+  {
+    [[maybe_unused]] const EigenNoMalloc guard;
+    for (long k = 1; k < 25000; ++k) {
+      if (k == 5000) fl.cycle().forcePassive(1u << 4);
+      if (k == 15000) fl.cycle().forcePassive(1u << 5);
+      fl.loop().compute(static_cast<double>(k) * T, T);
+      fl.loop().write();
+      saw[static_cast<int>(fl.cycle().mode())] = true;
+    }
+  }
+  EXPECT_EQ(count.allocations(), 0);
+  EXPECT_EQ(count.frees(), 0);
+  EXPECT_TRUE(saw[0] && saw[1] && saw[2] && saw[3]) << "every mode visited";
 }
 
 }  // namespace

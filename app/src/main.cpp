@@ -345,6 +345,7 @@ Command addRobustness(CLI::App& top) {
                 "comma-separated members to run: indices (0-based), ranges a-b, names mNN or full (default: all)")
       ->type_name("LIST");
   c->add_flag("--series", o->series, "also write DIR/<member>/<controller>.csv (every 10th cycle, results_format.md)");
+  c->add_option("--jobs", o->jobs, "worker threads (default 0: one per core)")->type_name("N")->check(app::wholeNumberIn(0, 1024));
   return {c, [o, file, quiet] {
             const app::RobustnessFamily f = app::loadFamily(*file);
             o->progress = app::Progress::wanted(*quiet);

@@ -368,7 +368,7 @@ int runRobustness(const RobustnessFamily& family_in, const RobustnessOptions& op
         errors[i] = e.what();
       }
       progress.tick();
-    });
+    }, options.jobs);
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

@@ -73,6 +73,7 @@ struct RobustnessOptions {
   std::string controllers;  // --controllers: a subset of the family's (empty: all)
   std::string members;      // --members: a subset of the members (empty: all), selectMembers()
   bool series = false;      // --series: DIR/<member>/<controller>.csv, every 10th cycle
+  std::size_t jobs = 0;     // --jobs: worker threads (0: one per core)
   bool progress = false;  // a progress line on stderr (Progress::wanted)
   bool json = false;      // robustness.json's document on stdout instead of the table (notes on stderr)
 };
