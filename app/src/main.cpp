@@ -263,6 +263,11 @@ Command addTune(CLI::App& top) {
       c->add_option("--members", o->members, "with --family: the family's first N members only (default: all)")
           ->type_name("N")
           ->check(app::wholeNumberIn(1, 100000));
+  CLI::Option* list_opt =
+      c->add_option("--member-list", o->member_list,
+                    "with --family: these members only, as robustness --members takes them (indices, ranges a-b, mNN names)")
+          ->type_name("LIST");
+  members_opt->excludes(list_opt);
   CLI::Option* quantile_opt =
       c->add_option("--quantile", o->quantile, "with --family: rank by the q-quantile member, q in (0, 1] (default 1: the worst)")
           ->type_name("Q")
@@ -274,15 +279,16 @@ Command addTune(CLI::App& top) {
       ->check(app::oneOf({"td_vdc", "smc_pflc", "ctc", "pd_g"}));
   c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
   addQuiet(c, *quiet);
-  return {c, [o, file, family, quiet, scenario_opt, family_opt, members_opt, quantile_opt] {
+  return {c, [o, file, family, quiet, scenario_opt, family_opt, members_opt, list_opt, quantile_opt] {
             o->progress = app::Progress::wanted(*quiet);
             if (!(o->quantile > 0.0)) {
               throw app::UsageError("tune: --quantile: '" + quantile_opt->results().front() + "': expected a number in (0, 1] (1: the worst member)");
             }
             if (family_opt->count() > 0) return app::runFamilyTune(app::loadFamily(*family), *o);
             if (scenario_opt->count() == 0) throw app::UsageError("tune: give --scenario FILE or --family FILE (one of them)");
-            if (members_opt->count() > 0 || quantile_opt->count() > 0) {
-              throw app::UsageError(std::string("tune: ") + (members_opt->count() > 0 ? "--members" : "--quantile") +
+            if (members_opt->count() > 0 || list_opt->count() > 0 || quantile_opt->count() > 0) {
+              throw app::UsageError(std::string("tune: ") +
+                                    (members_opt->count() > 0 ? "--members" : list_opt->count() > 0 ? "--member-list" : "--quantile") +
                                     " is for --family only; allowed with --scenario: --controller, --out, --jobs, --quiet");
             }
             const config::Scenario s = config::loadScenario(*file);

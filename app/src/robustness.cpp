@@ -278,14 +278,15 @@ long indexIn(const std::string& s) {
 
 }  // namespace
 
-std::vector<std::size_t> selectMembers(const std::vector<FamilyMember>& members, const std::string& list) {
+std::vector<std::size_t> selectMembers(const std::vector<FamilyMember>& members, const std::string& list,
+                                       const std::string& option) {
   const std::size_t n = members.size();
   const std::string allowed = "allowed: comma-separated member indices 0.." + std::to_string(n - 1) +
                               ", ranges a-b of them, or member names (mNN or the full name, as the table prints them)";
   std::vector<bool> chosen(n, false);
   for (const std::string& item : splitCommas(list)) {
     const auto bad = [&](const std::string& why) {
-      throw UsageError("robustness: --members: '" + item + "': " + why + "; " + allowed);
+      throw UsageError(option + ": '" + item + "': " + why + "; " + allowed);
     };
     if (item.empty()) bad("an empty item");
     const std::size_t dash = item.find('-');

@@ -62,7 +62,9 @@ std::vector<FamilyMember> drawMembers(const RobustnessFamily& family);
 // The members a `--members` list names (docs/cli.md "robustness"): comma-separated, each an index
 // k (0-based), a range a-b of indices, a member's "mNN" prefix or its full name; in family order,
 // each once. Throws UsageError naming the item and what is allowed.
-std::vector<std::size_t> selectMembers(const std::vector<FamilyMember>& members, const std::string& list);
+// `option` names the option in the message.
+std::vector<std::size_t> selectMembers(const std::vector<FamilyMember>& members, const std::string& list,
+                                       const std::string& option = "robustness: --members");
 
 // The controllers a `--controllers` list names, in the family's order; each must be one of the
 // family's `controllers`. Throws UsageError naming the item and the family's list.

@@ -223,6 +223,11 @@ int runFamilyTune(const RobustnessFamily& family, const TuneOptions& o) {
                      " members; allowed: 1.." + std::to_string(members.size()) + " (the first N), or leave it out for all");
   }
   if (o.members > 0) members.resize(static_cast<std::size_t>(o.members));
+  if (!o.member_list.empty()) {
+    std::vector<FamilyMember> chosen;
+    for (std::size_t k : selectMembers(members, o.member_list, "tune: --member-list")) chosen.push_back(members[k]);
+    members = std::move(chosen);
+  }
   const std::vector<FamilyCandidate> ranked = tuneOnFamily(members, o.controller, tuneGrid(o.controller), o);
 
   std::printf("tune %s on family %s: %zu candidates x %zu members; each ranked by its %s member (finite, settled before the\n"

@@ -23,6 +23,7 @@ struct TuneOptions {
   std::size_t jobs = 0;   // worker threads (0: one per core)
   // Family mode only.
   int members = 0;         // the family's first N members (0: all)
+  std::string member_list; // or these (robustness's --members syntax: selectMembers)
   double quantile = 1.0;   // the member that ranks a candidate: its worst (1) or its q-quantile
 };
 
