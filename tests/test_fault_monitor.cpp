@@ -10,7 +10,6 @@
 #include <optional>
 #include <random>
 #include <string>
-#include <utility>
 
 #include "tdvdc/firmware/assembly.hpp"
 #include "tdvdc/firmware/fault_monitor.hpp"
@@ -408,17 +407,6 @@ TEST(FaultMonitorProbe, ASlowDriftAtRestIsNotADeadActuator) {
   EXPECT_LE(dead.first_event_cycle - 37000, 0.2 * p.probe_window_cycles + p.effectiveness_cycles + 3);
 }
 
-TEST(FaultMonitorProbe, DropFractionOutOfRangeIsRefused) {
-  fw::MonitorParams p;
-  p.probe_drop_fraction = 0.0;
-  try {
-    fw::validate(p);
-    ADD_FAILURE() << "probe_drop_fraction = 0 accepted";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("probe_drop_fraction = 0"));
-  }
-}
-
 TEST(FaultMonitorNoise, ALiveEncodersRunFollowsItsNoise) {
   // L = 1 + ceil(ln p / ln erf(1 / (2 sqrt 2 sigma))): 0.5 counts, p = 1e-6: erf(0.7071) = 0.6827.
   EXPECT_EQ(fw::noiseRunCycles(0.0, 1e-6), 0);
@@ -434,29 +422,28 @@ TEST(FaultMonitorNoise, ALiveEncodersRunFollowsItsNoise) {
   EXPECT_NEAR(static_cast<double>(stays) / static_cast<double>(trials), std::erf(0.5 / (std::sqrt(2.0) * 0.5)), 0.005);
 }
 
-TEST(FaultMonitorNoise, NoiseKeysOutOfRangeAreRefused) {
-  for (const auto& [key, bad] : {std::pair<std::string, double>{"encoder_noise_counts", -1.0}, {"frozen_noise_probability", 0.0},
-                                 {"frozen_noise_probability", 0.5}}) {
+TEST(FaultMonitorProbe, ProbeAndNoiseKeysOutOfRangeAreRefused) {
+  // Each: one key set out of its range; the refusal names it and its value.
+  struct Bad {
+    const char* key;
+    void (*set)(fw::MonitorParams&);
+  };
+  const Bad cases[] = {
+      {"probe_regime_factor = 1", [](fw::MonitorParams& p) { p.probe_regime_factor = 1.0; }},
+      {"probe_drop_fraction = 0", [](fw::MonitorParams& p) { p.probe_drop_fraction = 0.0; }},
+      {"encoder_noise_counts = -1", [](fw::MonitorParams& p) { p.encoder_noise_counts = -1.0; }},
+      {"frozen_noise_probability = 0", [](fw::MonitorParams& p) { p.frozen_noise_probability = 0.0; }},
+      {"frozen_noise_probability = 0.5", [](fw::MonitorParams& p) { p.frozen_noise_probability = 0.5; }},
+  };
+  for (const Bad& k : cases) {
     fw::MonitorParams p;
-    if (key == "encoder_noise_counts") p.encoder_noise_counts = bad;
-    else p.frozen_noise_probability = bad;
+    k.set(p);
     try {
       fw::validate(p);
-      ADD_FAILURE() << key << " = " << bad << " accepted";
-    } catch (const std::exception& e) {
-      EXPECT_THAT(e.what(), HasSubstr(key + " = "));
+      ADD_FAILURE() << k.key << " accepted";
+    } catch (const std::exception& ex) {
+      EXPECT_THAT(ex.what(), HasSubstr(k.key));
     }
-  }
-}
-
-TEST(FaultMonitorProbe, RegimeFactorOutOfRangeIsRefused) {
-  fw::MonitorParams p;
-  p.probe_regime_factor = 1.0;
-  try {
-    fw::validate(p);
-    ADD_FAILURE() << "probe_regime_factor = 1 accepted";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("probe_regime_factor = 1"));
   }
 }
 
