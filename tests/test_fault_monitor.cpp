@@ -422,6 +422,62 @@ TEST(FaultMonitorNoise, ALiveEncodersRunFollowsItsNoise) {
   EXPECT_NEAR(static_cast<double>(stays) / static_cast<double>(trials), std::erf(0.5 / (std::sqrt(2.0) * 0.5)), 0.005);
 }
 
+// e alone on wrist 3, its reference moving at 0.05 rad/s (three 2^20 counts in 4 cycles): the joint
+// stuck (a capped actuator held by friction) under a live encoder with 0.5 counts of noise until
+// `freeze_at`, then the reading frozen. Returns the first event's cycle and code.
+ProbeRun runStuckThenFrozenWrist(double noise_counts, long freeze_at, long cycles) {
+  constexpr int kJ = 5;
+  fw::MonitorParams p;
+  p.torque_tracking = false;
+  p.encoder_resolution_rad = 2.0 * std::numbers::pi / (1u << 20);
+  p.encoder_noise_counts = noise_counts;
+  fw::FaultMonitor m(p);
+  fw::MonitorInput in;
+  fw::MonitorOutput out;
+  ProbeRun r;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  double reading_rad = 0.0;
+  for (long c = 0; c < cycles; ++c) {
+    // At a count's centre: the worst case for the flicker (a reading stays put 68 % of samples).
+    const double prev_rad = reading_rad;
+    if (c < freeze_at) reading_rad = std::round(1000.0 + noise(rng)) * p.encoder_resolution_rad;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      auto& d = in.drive[static_cast<std::size_t>(j)];
+      d.sequence = static_cast<std::uint32_t>(c + 1);
+      d.position_rad = j == kJ ? reading_rad : 0.0;
+      d.velocity_rad_s = j == kJ && c > 0 ? (reading_rad - prev_rad) / p.period_s : 0.0;
+    }
+    in.qd_ref_rad_s = fw::JointVec::Zero();
+    in.qd_ref_rad_s[kJ] = 0.05;
+    m.update(in, out);
+    for (int e = 0; e < out.count; ++e) {
+      if (r.events++ == 0) {
+        r.first_event_cycle = c;
+        r.code = out.events[static_cast<std::size_t>(e)].code;
+      }
+    }
+  }
+  return r;
+}
+
+TEST(FaultMonitorNoise, AStuckWristUnderALiveNoisyEncoderIsNotAFrozenEncoder) {
+  // 20000 cycles stuck: runs of e's own 8 identical readings come every ~100 cycles (0.68^7), runs
+  // of L = 38 with probability ~1e-6 each. Then frozen: confirmed after the L run, not after 8.
+  fw::MonitorParams p;
+  const int L = fw::noiseRunCycles(0.5, p.frozen_noise_probability);
+  const ProbeRun r = runStuckThenFrozenWrist(0.5, 20000, 21000);
+  ASSERT_GE(r.first_event_cycle, 20000) << "raised while stuck: " << fw::faultName(r.code);
+  EXPECT_EQ(r.code, fw::FaultCode::kEncoderFrozen);
+  // The run may have begun a few samples before the freeze (a reading that happened to repeat).
+  EXPECT_GE(r.first_event_cycle - 20000, L - 10);
+  EXPECT_LE(r.first_event_cycle - 20000, L);
+  // Without the noise configured, e cannot tell the two apart and calls the stuck joint frozen.
+  const ProbeRun blind = runStuckThenFrozenWrist(0.0, 20000, 21000);
+  EXPECT_LT(blind.first_event_cycle, 20000);
+  EXPECT_EQ(blind.code, fw::FaultCode::kEncoderFrozen);
+}
+
 TEST(FaultMonitorProbe, ProbeAndNoiseKeysOutOfRangeAreRefused) {
   // Each: one key set out of its range; the refusal names it and its value.
   struct Bad {

@@ -131,11 +131,7 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
         if (first_fault_.code == FaultCode::kNone) first_fault_ = e;
       }
     }
-    feasibility_.t_s = t_s;
-    feasibility_.last = InfeasibleReason::kNone;
-    decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
-    if (decision_.mode_changed && decision_.cause == FaultCode::kTaskInfeasible) infeasible_reason_ = feasibility_.last;
-    applyDecision(false);  // as the unchecked switch: the torque of the last period was delivered
+    decide(n, t_s, false);  // as the unchecked switch: the torque of the last period was delivered
   }
   if (rejoin_pending_) {
     // Bumpless re-enable: the controller restarts from the measured state (its TDE from the
@@ -222,11 +218,7 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
         ++warnings_;
       }
     }
-    feasibility_.t_s = t_s_;
-    feasibility_.last = InfeasibleReason::kNone;
-    decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
-    if (decision_.mode_changed && decision_.cause == FaultCode::kTaskInfeasible) infeasible_reason_ = feasibility_.last;
-    applyDecision(true);
+    decide(n, t_s_, true);
   }
   if (modes_ != nullptr) {
     cmd.enable = decision_.enable;
@@ -255,7 +247,11 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
   ++cycle_;
 }
 
-void ControlCycle::applyDecision(bool zero_dead_torque) noexcept {
+void ControlCycle::decide(int n, double t_s, bool zero_dead_torque) noexcept {
+  feasibility_.t_s = t_s;
+  feasibility_.last = InfeasibleReason::kNone;
+  decision_ = modes_->onCycle(events_.data(), n, &feasibility_, qd_);
+  if (decision_.mode_changed && decision_.cause == FaultCode::kTaskInfeasible) infeasible_reason_ = feasibility_.last;
   // The controller's passive set: the dead actuators, and while stopping the drives that are
   // disabled as well (no torque reaches those joints).
   const JointMask dead = stopping_ || decision_.safe_stop_started

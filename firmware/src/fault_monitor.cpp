@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
@@ -495,7 +496,7 @@ void FaultMonitor::detectEncoder(int j, const DriveSample& d, double qd_ref_rad_
   // 2/pi of its amplitude |g0| A). A run of identical readings is implausible only once that
   // spans frozen_min_counts counts: a slow or merely probed joint stays on one count for a while.
   const double probe_speed_rad_s =
-      probing && g0_known_[k] ? 2.0 / 3.14159265358979323846 * std::hypot(g0_re_[k], g0_im_[k]) * params_.probe_amplitude_Nm[j] : 0.0;
+      probing && g0_known_[k] ? 2.0 / std::numbers::pi * std::hypot(g0_re_[k], g0_im_[k]) * params_.probe_amplitude_Nm[j] : 0.0;
   frozen_motion_rad_[k] = unchanged ? frozen_motion_rad_[k] + std::max(std::abs(qd_ref_rad_s), probe_speed_rad_s) * params_.period_s : 0.0;
   const bool spans_counts = frozen_motion_rad_[k] >= params_.frozen_min_counts * params_.encoder_resolution_rad;
   if (frozen_count_[k] >= std::max(params_.frozen_cycles[k], noise_run_cycles_) && spans_counts) {

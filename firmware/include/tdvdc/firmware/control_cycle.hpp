@@ -128,9 +128,10 @@ class ControlCycle {
   };
 
   void applyPassive(JointMask passive) noexcept;
-  // The mode machine's decision_ carried out: the controller's passive set (the TDE told that
-  // newly dead actuators delivered nothing when `zero_dead_torque`), the safe-stop capture.
-  void applyDecision(bool zero_dead_torque) noexcept;
+  // The mode machine on this cycle's first n events_ (feasibility at t_s), and its decision_
+  // carried out: the controller's passive set (the TDE told that newly dead actuators delivered
+  // nothing when `zero_dead_torque`), the safe-stop capture.
+  void decide(int n, double t_s, bool zero_dead_torque) noexcept;
   void fillRecord(const CycleCommands& cmd) noexcept;
 
   Controller& controller_;

@@ -133,9 +133,9 @@ struct MonitorParams {
   double probe_regime_factor = 2.0;
   // ...and only for an abrupt loss: a dead actuator empties the window's response at ~1/N per
   // cycle, so it falls from the comfortable level (half the margin) to the threshold in ~N margin/2
-  // cycles; a healthy response at rest drifts there over 50-600 cycles (stick-slip as the net
-  // static torque wanders through the Coulomb band). A fall that takes longer than this fraction
-  // of the window is judged against the floor, probe_min_ratio.
+  // cycles; a healthy response at rest takes 44-290 (1 h logged; stick-slip as the net static
+  // torque wanders through the Coulomb band). A fall that takes longer than this fraction of the
+  // window is judged against the floor, probe_min_ratio.
   double probe_drop_fraction = 0.2;
   // e
   bool encoder_plausibility = true;
@@ -150,15 +150,16 @@ struct MonitorParams {
   double frozen_min_ref_speed_rad_s = 0.01;  // the joint must move faster than this for "frozen"
   double jump_margin_rad = 0.01;             // |dq - qd T| beyond this is a jump
   // The encoders' resolution (one count) [rad]; 0: ideal. When d confirms, a joint whose reading
-  // stayed identical through its confirmation although it moves faster than one count per d
-  // window (resolution / (effectiveness_cycles T)) is blamed on its encoder (kEncoderFrozen).
+  // stayed identical for a run spanning frozen_min_counts counts of its speed is blamed on its
+  // encoder (kEncoderFrozen, FaultMonitor::frozenReading).
   double encoder_resolution_rad = 0.0;
   // The encoders' noise [counts RMS] before rounding; 0: none (or not known). A live encoder on a
   // joint that is stuck (a capped or dead actuator held by friction) still flickers between
-  // counts; a frozen one never does. Every "frozen" verdict (d's and e's) then also needs a run
-  // of identical readings that a live encoder at this noise shows with probability below
+  // counts; a frozen one never does. e's frozen test and the probe's "still" test then also need
+  // a run of identical readings that a live encoder at this noise shows with probability below
   // frozen_noise_probability, at its worst (the joint at a count's centre): 38 cycles at 0.5
-  // counts, 16 at 1 (docs/fault_monitor.md, "Stuck or frozen").
+  // counts, 16 at 1 (docs/fault_monitor.md, "Stuck or frozen"). d's TDE test does not wait for it:
+  // there a jump has just happened, and a reading that stopped while its joint moved is its cause.
   double encoder_noise_counts = 0.0;
   double frozen_noise_probability = 1e-6;
 };
@@ -203,10 +204,9 @@ class FaultMonitor {
   // d: the TDE estimate's movement over the window, every joint (runs before the per-joint loop).
   void detectEffectiveness(const MonitorInput& in, MonitorOutput& out) noexcept;
   // c: stale feedback and boot timeout; returns whether joint j's sample is new.
-  // The joint (0-based) whose reading has stayed identical through d's confirmation although its
-  // reference moves, the longest such run first; -1 if none (detector e's evidence, shared with d).
-  // The joint whose reading is implausibly frozen (>= 0), or -1; `pending`: some joint that
-  // should move has read the same through d's confirmation, too briefly yet to tell.
+  // The joint (0-based) whose reading has stayed identical through d's confirmation for a run
+  // spanning frozen_min_counts counts of its speed, the longest such run first; -1 if none.
+  // `pending`: a joint whose reference moves has read the same that long, too briefly yet to tell.
   [[nodiscard]] int frozenReading(const MonitorInput& in, bool& pending) const noexcept;
   bool detectFreshness(int j, const DriveSample& d, MonitorOutput& out) noexcept;
   // a: the drive's fault bit or EMCY / error code.
