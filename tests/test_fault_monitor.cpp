@@ -478,6 +478,122 @@ TEST(FaultMonitorNoise, AStuckWristUnderALiveNoisyEncoderIsNotAFrozenEncoder) {
   EXPECT_EQ(blind.code, fw::FaultCode::kEncoderFrozen);
 }
 
+// d's TDE test and its isolation, on synthetic joints: the monitor alone. Joint 3 (heavy, no probe)
+// gets a step of `step_Nm` in its TDE estimate at `step_at` (through d's 20 Hz filter: 3 N m of a
+// 10 N m step after ~28 cycles); wrist 1 is probed and responds like runProbeOnSyntheticWrist's
+// wrist until `wrist_dead_at`. Returns the first event.
+struct IsolationRun {
+  long cycle = -1;
+  fw::FaultCode code = fw::FaultCode::kNone;
+  int joint = -1;
+};
+
+IsolationRun runNeighbourStep(long wrist_dead_at, long step_at, double step_Nm, long cycles) {
+  constexpr int kHeavy = 2, kWrist = 3;
+  constexpr double kGain = 0.003;  // rad/s per N m at the probe's frequency
+  fw::MonitorParams p;
+  p.actuator_effectiveness = true;
+  p.probe_amplitude_Nm = fw::JointVec::Zero();
+  p.probe_amplitude_Nm[kWrist] = 2.0;
+  p.torque_tracking = false;
+  fw::FaultMonitor m(p);
+  fw::MonitorInput in;
+  in.tde_valid = true;
+  fw::MonitorOutput out;
+  IsolationRun r;
+  double q_rad = 0.0, last_probe_Nm = 0.0;
+  for (long c = 0; c < cycles && r.cycle < 0; ++c) {
+    const bool dead = wrist_dead_at >= 0 && c >= wrist_dead_at;
+    const double qd = 0.3 + (dead ? 1e-3 : kGain * last_probe_Nm);  // sliding; a dead wrist sags
+    q_rad += qd * p.period_s;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      auto& d = in.drive[static_cast<std::size_t>(j)];
+      d.sequence = static_cast<std::uint32_t>(c + 1);
+      d.position_rad = j == kWrist ? q_rad : 0.0;
+      d.velocity_rad_s = j == kWrist ? qd : 0.0;
+    }
+    in.qd_ref_rad_s = fw::JointVec::Zero();
+    in.qd_ref_rad_s[kWrist] = 0.3;
+    in.tde_estimate_Nm = fw::JointVec::Zero();
+    in.tde_estimate_Nm[kHeavy] = c >= step_at ? step_Nm : 0.0;
+    fw::JointVec probe = fw::JointVec::Zero();
+    m.probeTorques(probe);
+    in.tau_cmd_Nm = probe;
+    m.update(in, out);
+    last_probe_Nm = probe[kWrist];
+    if (out.count > 0) r = {c, out.events[0].code, out.events[0].joint};
+  }
+  return r;
+}
+
+TEST(FaultMonitorIsolation, ATdeJumpOnAHeavyNeighbourWaitsForTheWristProbeThatIsLosingIt) {
+  // The realistic matrix's case: a wrist-1 actuator loses its torque, and through the inertia the
+  // model lacks (an unknown payload) the heavy neighbour's TDE estimate crosses its threshold
+  // first. Here both at 10000, joint 3's estimate by 10 N m (threshold 3): its verdict would come
+  // after ~33 cycles, when the wrist's emptying window has left its comfortable level (0.9, after
+  // 16); the verdict waits and the probe names the wrist.
+  fw::MonitorParams p;
+  const IsolationRun both = runNeighbourStep(10000, 10000, 10.0, 12000);
+  ASSERT_GE(both.cycle, 10000);
+  EXPECT_EQ(both.code, fw::FaultCode::kActuatorIneffective);
+  EXPECT_EQ(both.joint, 3) << "named the heavy neighbour, whose estimate crossed first";
+  EXPECT_LE(both.cycle - 10000, 0.2 * p.probe_window_cycles + p.effectiveness_cycles + 3);
+  // A healthy wrist does not hold the heavy joint's verdict: the filtered step plus N = 5.
+  const IsolationRun heavy = runNeighbourStep(-1, 10000, 10.0, 12000);
+  ASSERT_GE(heavy.cycle, 10000);
+  EXPECT_EQ(heavy.code, fw::FaultCode::kActuatorIneffective);
+  EXPECT_EQ(heavy.joint, 2);
+  EXPECT_LE(heavy.cycle - 10000, 40);
+  std::printf("heavy neighbour's jump: wrist named after %ld cycles; alone, joint 3 after %ld\n", both.cycle - 10000,
+              heavy.cycle - 10000);
+}
+
+TEST(FaultMonitorIsolation, ATdeVerdictWaitsForASlowJointsReadingToTellAFrozenEncoder) {
+  // Joint 1 moves at 0.012 rad/s (three 2^20 counts in 16 cycles); its reading freezes at 10000
+  // and joint 3's TDE estimate jumps (the frozen reading's effect) at once. After d's N = 5 the run
+  // spans only one count of that motion: too short to tell. The verdict waits, and names the
+  // encoder once the run spans three counts, well before e's own F = 50.
+  fw::MonitorParams p;
+  p.actuator_effectiveness = true;
+  p.effectiveness_filter_hz = 0.0;
+  p.probe_amplitude_Nm = fw::JointVec::Zero();
+  p.torque_tracking = false;
+  p.encoder_resolution_rad = 2.0 * std::numbers::pi / (1u << 20);
+  fw::FaultMonitor m(p);
+  fw::MonitorInput in;
+  in.tde_valid = true;
+  fw::MonitorOutput out;
+  constexpr double kSpeed = 0.012;
+  long cycle = -1;
+  fw::FaultEvent first;
+  for (long c = 0; c < 11000 && cycle < 0; ++c) {
+    const bool frozen = c >= 10000;
+    const double q_rad = std::floor(kSpeed * static_cast<double>(std::min(c, 10000L)) * p.period_s / p.encoder_resolution_rad) *
+                         p.encoder_resolution_rad;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      auto& d = in.drive[static_cast<std::size_t>(j)];
+      d.sequence = static_cast<std::uint32_t>(c + 1);
+      d.position_rad = j == 0 ? q_rad : 0.0;
+      d.velocity_rad_s = j == 0 && !frozen ? kSpeed : 0.0;
+    }
+    in.qd_ref_rad_s = fw::JointVec::Zero();
+    in.qd_ref_rad_s[0] = kSpeed;
+    in.tde_estimate_Nm = fw::JointVec::Zero();
+    in.tde_estimate_Nm[2] = frozen ? 10.0 : 0.0;
+    m.update(in, out);
+    if (out.count > 0) {
+      cycle = c;
+      first = out.events[0];
+    }
+  }
+  ASSERT_GE(cycle, 10000);
+  EXPECT_EQ(first.code, fw::FaultCode::kEncoderFrozen);
+  EXPECT_EQ(first.joint, 0) << "blamed joint " << first.joint << "'s actuator";
+  const double counts_per_cycle = kSpeed * p.period_s / p.encoder_resolution_rad;
+  EXPECT_GE(cycle - 10000, static_cast<long>(p.frozen_min_counts / counts_per_cycle) - 10) << "judged on too short a run";
+  EXPECT_LT(cycle - 10000, p.frozen_cycles[0]) << "no sooner than e alone";
+}
+
 TEST(FaultMonitorProbe, ProbeAndNoiseKeysOutOfRangeAreRefused) {
   // Each: one key set out of its range; the refusal names it and its value.
   struct Bad {

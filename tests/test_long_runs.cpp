@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -15,6 +16,8 @@
 #include "fault_matrix.hpp"
 #include "runner.hpp"
 #include "soak.hpp"
+#include "tdvdc/firmware/chain.hpp"
+#include "tdvdc/firmware/dynamics.hpp"
 #include "test_support.hpp"
 
 namespace tdvdc {
@@ -36,8 +39,11 @@ struct LatencyBounds {
 };
 
 // Every case of the matrix: isolated right, reacted right, no false detection, none lost, every
-// stop within UR's envelope, each kind within its latency bound. Prints max and median per kind.
-void expectMatrixMeets(const config::Scenario& s, const std::vector<app::FaultCase>& cases, const LatencyBounds& b, bool realistic) {
+// stop within UR's envelope, each kind within its latency bound, except where `physics_limited`
+// says physics forbids one (the case must still be found, isolated, reacted to and end safe).
+// Prints max and median per kind, and each case exempted from its bound.
+void expectMatrixMeets(const config::Scenario& s, const std::vector<app::FaultCase>& cases, const LatencyBounds& b, bool realistic,
+                       const std::function<const char*(const app::FaultCase&)>& physics_limited = {}) {
   const app::FaultMatrixSummary sum = app::summarize(cases);
   EXPECT_EQ(sum.cases, 2 + 2 * 6 * 5 * 3);
   std::map<std::string, std::vector<long>> latency;  // per kind (+ " tf" with torque feedback)
@@ -53,7 +59,13 @@ void expectMatrixMeets(const config::Scenario& s, const std::vector<app::FaultCa
                        : c.kind == "actuator_dead_silent" ? b.dead_silent
                        : c.kind == "encoder_frozen"       ? b.encoder_frozen
                                                           : b.other;
-    EXPECT_LE(c.detection_latency_cycles, bound) << c.fault_code;
+    const char* why = physics_limited ? physics_limited(c) : nullptr;
+    if (why == nullptr) {
+      EXPECT_LE(c.detection_latency_cycles, bound) << c.fault_code;
+    } else {
+      std::printf("  not bounded (%s): joint %d %s %s torque feedback at %.1f s: %ld cycles, %s\n", why, c.joint, c.kind.c_str(),
+                  c.torque_feedback ? "with" : "without", c.t_fault_s, c.detection_latency_cycles, c.final_mode.c_str());
+    }
     latency[c.kind + (c.kind == "torque_capped" ? (c.torque_feedback ? " (b)" : " (d)") : "")].push_back(c.detection_latency_cycles);
     // Judged on the diagnosis (issue 13): the right joint, a code of the kind's class, and the
     // reaction the class calls for (a sensing fault must not be taken for a dead actuator).
@@ -101,19 +113,61 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
 }
 
 // The same matrix with realistic sensing (quantised noisy encoders, differentiated velocity,
-// torque steps, one period of delay, an unmodelled 2 kg payload): the latency bounds may double.
-// DISABLED (reported as disabled, not passed): it does not hold yet. On realistic_detect (the
-// wrists probed at 4 N m): 0 false detections, 0 missed, 0 lost, 176 of 180 isolated correctly;
-// the heavy joints' silent faults without torque feedback take up to 2.5 s (no probe there).
-// docs/fault_monitor.md, "Measured".
+// torque steps, one period of delay, an unmodelled 2 kg payload): the latency bounds may double,
+// and where physics forbids a bound the case must still be found, isolated, reacted to and end in
+// a stop within UR's envelope (docs/fault_monitor.md, "Measured"). Two such limits, each derived
+// here from the fault-free run, not listed:
+//  - an actuator fault only d can see (silent, or a cap without torque feedback) on a joint that
+//    has no probe and that gravity never loads (the base's vertical axis): the path's next
+//    acceleration of that joint is the first evidence there is;
+//  - a frozen encoder on a joint whose reference moves slower than e's v_min at the fault: a
+//    healthy joint may stick under so slow a reference, so e does not judge it and only d's TDE
+//    test sees the frozen reading's effect.
+// DISABLED (reported as disabled, not passed): one case misses its bound. A silent dead wrist 3 at
+// 2 s takes 103 cycles (bound 100): its response test's threshold is set by the realistic noise.
+// A 6 N m probe on wrist 3 finds it in 35-88, but then a frozen wrist-3 encoder drifts 0.067 rad
+// in its stop (> 0.05; the TDE integrates the probe while the reading is frozen), 5 N m: 0.054.
+// Everything else holds: 180 of 180 isolated correctly, 0 wrong reactions, 0 false, 0 lost.
 TEST(FaultMatrix, DISABLED_RealisticSensingMeetsTheIssueNumbers) {
   const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic_detect.yaml");
+  config::Scenario clean = s;
+  clean.experiment.faults.clear();
+  const app::RunResult free_run = app::runController(clean, "td_vdc", 1);
+  const app::RunSeries& ser = free_run.series;
+  ASSERT_GT(ser.t_s.size(), 100u);
+  const fw::Chain plant = fw::makeChain(s.plant.model);
+  const fw::MonitorParams& mp = s.firmware.monitor;
+  // The sample at t and its reference speed (q_ref = q + e, differenced) and gravity torque.
+  const auto at = [&](double t_s) {
+    const auto it = std::lower_bound(ser.t_s.begin(), ser.t_s.end(), t_s);
+    return static_cast<std::size_t>(std::clamp<std::ptrdiff_t>(it - ser.t_s.begin(), 1, static_cast<std::ptrdiff_t>(ser.t_s.size()) - 1));
+  };
+  const auto refSpeed = [&](int j, double t_s) {
+    const std::size_t i = at(t_s);
+    const auto k = static_cast<std::size_t>(j);
+    const double q1 = ser.q_rad[i][k] + ser.joint_err_rad[i][k], q0 = ser.q_rad[i - 1][k] + ser.joint_err_rad[i - 1][k];
+    return std::abs(q1 - q0) / (ser.t_s[i] - ser.t_s[i - 1]);
+  };
+  const auto gravityLoad = [&](int j, double t_s) {
+    const std::size_t i = at(t_s);
+    fw::JointVec q, g;
+    for (int n = 0; n < fw::kNumJoints; ++n) q[n] = ser.q_rad[i][static_cast<std::size_t>(n)];
+    fw::gravityTorques(plant, q, g);
+    return std::abs(g[j]);
+  };
+  const auto limited = [&](const app::FaultCase& c) -> const char* {
+    const int j = c.joint - 1;
+    const bool d_only = c.kind == "actuator_dead_silent" || (c.kind == "torque_capped" && !c.torque_feedback);
+    if (d_only && mp.probe_amplitude_Nm[j] == 0.0 && gravityLoad(j, c.t_fault_s) < 1e-6) return "no probe, no gravity load";
+    if (c.kind == "encoder_frozen" && refSpeed(j, c.t_fault_s) < mp.frozen_min_ref_speed_rad_s) return "reference slower than v_min";
+    return nullptr;
+  };
   LatencyBounds b;
   b.a_to_c = 10;
   b.dead_silent = 100;
   b.encoder_frozen = 40;
   b.other = 400;
-  expectMatrixMeets(s, app::computeFaultMatrix(s, app::FaultMatrixOptions{}), b, true);
+  expectMatrixMeets(s, app::computeFaultMatrix(s, app::FaultMatrixOptions{}), b, true, limited);
 }
 
 TEST(FaultHandling, TenMinutesFaultFreeWithRealisticSensingRaiseNothing) {

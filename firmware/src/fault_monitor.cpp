@@ -166,6 +166,8 @@ void FaultMonitor::reset() noexcept {
   steady_count_.fill(0);
   comfortable_cycle_.fill(0);
   drop_.fill(0);
+  settled_cycle_.fill(0);
+  uneasy_.fill(false);
 }
 
 void FaultMonitor::probeTorques(JointVec& tau_Nm) const noexcept {
@@ -243,11 +245,12 @@ void FaultMonitor::detectEffectiveness(const MonitorInput& in, MonitorOutput& ou
       // (unobservable: stop), not joint j's actuator (passive: continue without it).
       // A joint that should move and has read the same since before the confirmation, but not
       // long enough to tell a frozen encoder from a stuck joint: wait (the count stays).
+      // A probed neighbour that is losing its response: its probe names the joint (wait for it).
       bool pending = false;
       const int frozen = frozenReading(in, pending);
       if (frozen >= 0) {
         raise(FaultCode::kEncoderFrozen, frozen, out);
-      } else if (!pending) {
+      } else if (!pending && !probeUneasy(in, j)) {
         raise(FaultCode::kActuatorIneffective, j, out);
       }
     }
@@ -282,6 +285,16 @@ int FaultMonitor::frozenReading(const MonitorInput& in, bool& pending) const noe
     }
   }
   return best;
+}
+
+bool FaultMonitor::probeUneasy(const MonitorInput& in, int j) const noexcept {
+  const auto window = static_cast<std::uint64_t>(params_.probe_window_cycles);
+  for (int k = 0; k < kNumJoints; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    if (k == j || inMask(in.passive, k) || !params_.probe_response_test[kk] || !uneasy_[kk]) continue;
+    if (cycle_ - settled_cycle_[kk] <= window) return true;
+  }
+  return false;
 }
 
 bool FaultMonitor::detectFreshness(int j, const DriveSample& d, MonitorOutput& out) noexcept {
@@ -475,6 +488,8 @@ bool FaultMonitor::judgeProbeWindow(int j, MonitorOutput& out) noexcept {
     g0_im_[k] += probe_learn_alpha_ * (g_im - g0_im_[k]);
   }
   if (!learned || comfortable) boost0_[k] += probe_learn_alpha_ * (boost - boost0_[k]);
+  uneasy_[k] = learned && !comfortable;
+  if (comfortable) settled_cycle_[k] = cycle_;
   const bool learn_noise = !learned || (steady && comfortable);
   if (learn_noise) {
     ratio_var_[k] += probe_noise_alpha_ * ((ratio - 1.0) * (ratio - 1.0) - ratio_var_[k]);

@@ -27,6 +27,11 @@
 //      until the joint moves as before, so the response alone can look healthy. Flagged when Re(g conj(g0)) / |g0|^2 < probe_min_ratio for N
 //      consecutive cycles, or b / b0 > probe_max_boost: the joint stopped responding to its torque
 //      (dead, or delivering a fraction of it).
+//      The TDE test names the joint whose estimate moved, but a loss on one joint moves its
+//      neighbours' estimates too (through the inertia the model lacks: an unknown payload), and a
+//      heavy neighbour's may cross its threshold first. The probe's verdict is joint-specific: a TDE
+//      verdict waits while another joint's probe window is uneasy (below its comfortable level, at
+//      most one window since it left it), and the probe names the joint.
 //   e  encoder plausibility: reading frozen for F cycles while the joint must move (its
 //      reference moves, or it is being probed); a jump between two readings larger than the
 //      velocity can explain. When d's probe test flags a joint whose reading has not changed for
@@ -208,6 +213,9 @@ class FaultMonitor {
   // spanning frozen_min_counts counts of its speed, the longest such run first; -1 if none.
   // `pending`: a joint whose reference moves has read the same that long, too briefly yet to tell.
   [[nodiscard]] int frozenReading(const MonitorInput& in, bool& pending) const noexcept;
+  // Whether another joint than j (not passive, with the response test) has a probe window that
+  // left its comfortable level less than one window ago: its joint-specific verdict is due first.
+  [[nodiscard]] bool probeUneasy(const MonitorInput& in, int j) const noexcept;
   bool detectFreshness(int j, const DriveSample& d, MonitorOutput& out) noexcept;
   // a: the drive's fault bit or EMCY / error code.
   void detectDriveReported(int j, const DriveSample& d, bool passive, MonitorOutput& out) noexcept;
@@ -262,6 +270,10 @@ class FaultMonitor {
   int steady_cycles_ = 0;                       // the count at which the regime is steady
   std::array<std::uint64_t, kNumJoints> comfortable_cycle_{};  // the last window whose response was comfortable
   std::array<int, kNumJoints> drop_{};  // this fall below the tight threshold: 0 none yet, 1 abrupt, -1 slow
+  // The last cycle whose window was comfortable (response and boost), and whether the last judged
+  // window (noise learned) was not: d's TDE verdicts wait for a wrist probe that is losing it.
+  std::array<std::uint64_t, kNumJoints> settled_cycle_{};
+  std::array<bool, kNumJoints> uneasy_{};
   int drop_cycles_ = 0;                 // probe_drop_fraction of the window
   int noise_run_cycles_ = 0;            // noiseRunCycles(encoder_noise_counts, frozen_noise_probability)
   double probe_learn_alpha_ = 0.0;
