@@ -67,6 +67,27 @@ TEST(FaultHandling, DeadShoulderIsInfeasibleAndTheArmStopsBraked) {
   EXPECT_LE(m.max_drift_after_stop_m, 0.05);
 }
 
+TEST(FaultHandling, AFrozenProbedWristIsHandedToItsBrakeWithoutAKickFromTheProbe) {
+  // Realistic sensing, wrist 3 probed at 6 N m, its encoder frozen at 3.5 s: e confirms after the
+  // noise's run (38 cycles) and the hand-over brakes the joint open loop from the velocity the model
+  // predicts. The probe was accelerating the joint when its reading last changed: counted as the
+  // reference torque, 38 cycles of its value there predicted ~5 rad/s that was not there, and the
+  // hand-over's full-torque brake drove the wrist 0.067 rad (the 0.05 envelope) the other way.
+  const config::Scenario s = parse(replaced(fileText("paper_ur10_j5_realistic_detect.yaml"),
+                                            "{joint: 5, kind: actuator_dead_silent, at_s: 2.0}", "{joint: 6, kind: encoder_frozen, at_s: 3.5}"));
+  ASSERT_EQ(s.firmware.monitor.probe_amplitude_Nm[5], 6.0);
+  const app::RunResult r = app::runController(s, "td_vdc", 100);
+  const auto& m = r.metrics;
+  std::printf("frozen wrist 3: %s on joint %d after %.1f ms, joint drift in the stop %.4f rad, at rest after %.3f s\n",
+              m.detected_code.c_str(), m.detected_joint, 1e3 * (m.detected_at_s - 3.5), m.max_joint_drift_after_stop_rad,
+              m.stopped_at_s - m.stop_started_at_s);
+  EXPECT_EQ(m.detected_code, "encoder_frozen");
+  EXPECT_EQ(m.detected_joint, 6);
+  ASSERT_GE(m.stop_started_at_s, 0.0);
+  EXPECT_LE(m.max_joint_drift_after_stop_rad, 0.02);
+  EXPECT_LE(m.stopped_at_s - m.stop_started_at_s, 0.5);
+}
+
 TEST(FaultHandling, FiveThenSixStopsWithinTheEnvelope) {
   const config::Scenario s = parse(replaced(fileText("paper_ur10_j5_detect.yaml"),
                                             "  - {joint: 5, kind: actuator_dead_reported, at_s: 2.0}\n",

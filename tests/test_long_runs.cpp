@@ -123,12 +123,7 @@ TEST(FaultMatrix, PaperCaseStudyMeetsTheIssueNumbers) {
 //  - a frozen encoder on a joint whose reference moves slower than e's v_min at the fault: a
 //    healthy joint may stick under so slow a reference, so e does not judge it and only d's TDE
 //    test sees the frozen reading's effect.
-// DISABLED (reported as disabled, not passed): one case misses its bound. A silent dead wrist 3 at
-// 2 s takes 103 cycles (bound 100): its response test's threshold is set by the realistic noise.
-// A 6 N m probe on wrist 3 finds it in 35-88, but then a frozen wrist-3 encoder drifts 0.067 rad
-// in its stop (> 0.05; the TDE integrates the probe while the reading is frozen), 5 N m: 0.054.
-// Everything else holds: 180 of 180 isolated correctly, 0 wrong reactions, 0 false, 0 lost.
-TEST(FaultMatrix, DISABLED_RealisticSensingMeetsTheIssueNumbers) {
+TEST(FaultMatrix, RealisticSensingMeetsTheIssueNumbers) {
   const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic_detect.yaml");
   config::Scenario clean = s;
   clean.experiment.faults.clear();

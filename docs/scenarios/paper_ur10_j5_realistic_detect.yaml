@@ -1,7 +1,7 @@
 # paper_ur10_j5_realistic with the fault left to the fault monitor, and a harder one: joint 5's
 # actuator dies SILENTLY at 2 s (the drive reports nothing and its torque reading shows what it
-# was told), so only detector d can find it: its probe on the wrist joints, at 4 N m because the
-# encoder noise of this preset hides a 2 N m response (docs/fault_monitor.md). Every other
+# was told), so only detector d can find it: its probe on the wrist joints, at 4 N m (wrist 3: 6) because
+# the encoder noise of this preset hides a 2 N m response (docs/fault_monitor.md). Every other
 # detector is on with its defaults. The 10-minute no-false-alarm test starts from this file.
 #
 # The base scenario: realistic sensing and actuation: 2^20 counts/rev encoders with 0.5-count
@@ -46,7 +46,10 @@ faults:
 fault_handling: monitor    # known_instant | monitor
 fault_monitor:             # docs/fault_monitor.md; keys not given keep their defaults
   actuator_effectiveness: true
-  probe_amplitude_Nm: [0, 0, 0, 4, 4, 4]   # wrists only: the heavy joints' response drowns in encoder noise
+  # Wrists only: the heavy joints' response drowns in encoder noise. Wrist 3 at 6 N m: at 4 its
+  # response test's noise-set threshold (7 sigma, ~0.6 below 1) let a dead wrist 3 go 88-103
+  # cycles; at 6 it is found in 35-88 (docs/fault_monitor.md, "Measured").
+  probe_amplitude_Nm: [0, 0, 0, 4, 4, 6]
 lambda_per_s: 20.0        # shared by all controllers: VDC required velocity, SMC surface slope
 velocity_filter_hz: 250.0 # measured-velocity low-pass for every controller (0 = off)
 controllers:

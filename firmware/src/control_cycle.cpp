@@ -67,6 +67,7 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
   predicted_qd_rad_s_.setZero();
   tau_at_change_Nm_.setZero();
   unseen_impulse_Nms_.setZero();
+  probe_Nm_.setZero();
   changed_ = kNoJoints;
   held_open_loop_ = kNoJoints;
 }
@@ -163,15 +164,16 @@ void ControlCycle::control() noexcept {
   if (monitor_ != nullptr && !stopping_) {
     // The monitor's probe rides on the command; the TDE must know it was applied, or it would
     // estimate it as a disturbance and cancel it one period later.
-    JointVec probe;
-    monitor_->probeTorques(probe);
+    monitor_->probeTorques(probe_Nm_);
     for (int j = 0; j < kNumJoints; ++j) {
-      if (inMask(passive_, j)) probe[j] = 0.0;
+      if (inMask(passive_, j)) probe_Nm_[j] = 0.0;
     }
-    if (!probe.isZero(0.0)) {
-      out_.tau_Nm += probe;
+    if (!probe_Nm_.isZero(0.0)) {
+      out_.tau_Nm += probe_Nm_;
       controller_.setAppliedTorque(out_.tau_Nm);
     }
+  } else {
+    probe_Nm_.setZero();
   }
 }
 
@@ -233,7 +235,7 @@ void ControlCycle::monitor(CycleCommands& cmd, const FaultEvent* extra_events, i
     if (!inMask(cmd.enable, j)) cmd.tau_Nm[j] = 0.0;  // zero torque where the drive is off, this cycle
     if (inMask(cmd.enable, j) && !inMask(passive_, j)) last_tau_Nm_[j] = cmd.tau_Nm[j];
     if (inMask(changed_, j)) {
-      tau_at_change_Nm_[j] = cmd.tau_Nm[j];
+      tau_at_change_Nm_[j] = cmd.tau_Nm[j] - (inMask(cmd.enable, j) ? probe_Nm_[j] : 0.0);
       unseen_impulse_Nms_[j] = 0.0;
     } else {
       unseen_impulse_Nms_[j] += (cmd.tau_Nm[j] - tau_at_change_Nm_[j]) * params_.period_s;

@@ -173,6 +173,10 @@ class ControlCycle {
   // commands' departure from it [N m s] (what the drive did to the joint while nobody saw it).
   JointVec tau_at_change_Nm_ = JointVec::Zero();
   JointVec unseen_impulse_Nms_ = JointVec::Zero();
+  // This cycle's probe torque (in the command): the reference torque at a change excludes it, as the
+  // probe was accelerating the joint then; with it, a frozen reading's run would integrate the
+  // probe's value at that instant as if it were a departure (a 4 N m wrist-3 probe: ~5 rad/s).
+  JointVec probe_Nm_ = JointVec::Zero();
   JointMask changed_ = kNoJoints;  // joints whose reading changed in this cycle's sample
   JointMask held_open_loop_ = kNoJoints;
   JointVec gravity_Nm_ = JointVec::Zero();  // workspace
