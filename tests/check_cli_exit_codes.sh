@@ -58,6 +58,12 @@ expect 2 'no_such_key' "$tdvdc" run --config "$work/refused_run.yaml" --simulate
 expect 2 'error: .*missing_scenario.yaml' "$tdvdc" fault-matrix --scenario "$work/missing_scenario.yaml" --out "$work/fm"
 expect 2 'error: .*missing_model.yaml' "$tdvdc" mjcf --model "$work/missing_model.yaml"
 expect 2 "'nope' is not listed" "$tdvdc" scenario "$docs/scenarios/paper_ur10_j5.yaml" --out "$work/s" --controllers nope
+# tune --family's fractions are in (0, 1]: refused before any run, with the key, the value and the range.
+fam=$docs/scenarios/robustness_family.yaml
+expect 2 "--within-limits-fraction: '1.5': expected a number in \(0, 1\]" "$tdvdc" tune --family "$fam" --controller td_vdc --out "$work/t" --within-limits-fraction 1.5
+expect 2 "--within-limits-fraction: '0': expected a number in \(0, 1\]" "$tdvdc" tune --family "$fam" --controller td_vdc --out "$work/t" --within-limits-fraction 0
+expect 2 "--quantile: '0': expected a number in \(0, 1\]" "$tdvdc" tune --family "$fam" --controller td_vdc --out "$work/t" --quantile 0
+expect 2 "--within-limits-fraction is for --family only" "$tdvdc" tune --scenario "$docs/scenarios/paper_ur10_j5.yaml" --controller td_vdc --out "$work/t" --within-limits-fraction 0.9
 
 # --json: stdout is results.json's document and nothing else; the notes go to stderr. Piped, no
 # progress line; on a terminal (script(1) gives one), a progress line on stderr, and none with --quiet.

@@ -25,12 +25,13 @@ bool parseNumber(const std::string& s, double& v) {
   return used == s.size() && std::isfinite(v);
 }
 
-CLI::Validator rangeCheck(double lo, double hi, bool whole) {
-  const std::string what = std::string(whole ? "a whole number" : "a number") + " in [" + g(lo) + ", " + g(hi) + "]";
+CLI::Validator rangeCheck(double lo, double hi, bool whole, bool open_low = false) {
+  const std::string what =
+      std::string(whole ? "a whole number" : "a number") + " in " + (open_low ? "(" : "[") + g(lo) + ", " + g(hi) + "]";
   return CLI::Validator(
       [=](std::string& s) -> std::string {
         double v = 0.0;
-        if (!parseNumber(s, v) || v < lo || v > hi || (whole && v != std::floor(v))) {
+        if (!parseNumber(s, v) || v < lo || (open_low && v == lo) || v > hi || (whole && v != std::floor(v))) {
           return "'" + s + "': expected " + what;
         }
         return {};
@@ -67,6 +68,7 @@ void configureApp(CLI::App& app) {
 
 CLI::Validator numberIn(double lo, double hi) { return rangeCheck(lo, hi, false); }
 CLI::Validator wholeNumberIn(double lo, double hi) { return rangeCheck(lo, hi, true); }
+CLI::Validator numberAboveUpTo(double lo, double hi) { return rangeCheck(lo, hi, false, true); }
 
 CLI::Validator oneOf(std::initializer_list<const char*> allowed) {
   std::vector<std::string> list(allowed.begin(), allowed.end());

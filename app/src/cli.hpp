@@ -29,6 +29,7 @@ void configureApp(CLI::App& app);
 // "--duration: '-1': expected a number in [0, 3600]". Not shown in --help (the description says it).
 CLI::Validator numberIn(double lo, double hi);
 CLI::Validator wholeNumberIn(double lo, double hi);  // an integer (1e6 is one) in [lo, hi]
+CLI::Validator numberAboveUpTo(double lo, double hi);  // a number in (lo, hi]
 CLI::Validator oneOf(std::initializer_list<const char*> allowed);
 
 // "what (default X)" with X printed as %g / as is: the help line of an option with a default.

@@ -271,7 +271,13 @@ Command addTune(CLI::App& top) {
   CLI::Option* quantile_opt =
       c->add_option("--quantile", o->quantile, "with --family: rank by the q-quantile member, q in (0, 1] (default 1: the worst)")
           ->type_name("Q")
-          ->check(app::numberIn(0.0, 1.0));
+          ->check(app::numberAboveUpTo(0.0, 1.0));
+  CLI::Option* fraction_opt =
+      c->add_option("--within-limits-fraction", o->within_limits_fraction,
+                    "with --family: the fraction of members a candidate must run settled within the torque limits to rank "
+                    "before those that do not, in (0, 1] (default 0.95)")
+          ->type_name("F")
+          ->check(app::numberAboveUpTo(0.0, 1.0));
   c->add_option("--jobs", o->jobs, "worker threads (default 0: one per core)")->type_name("N")->check(app::wholeNumberIn(0, 1024));
   c->add_option("--controller", o->controller, "the controller to tune")
       ->type_name("td_vdc|smc_pflc|ctc|pd_g")
@@ -279,16 +285,16 @@ Command addTune(CLI::App& top) {
       ->check(app::oneOf({"td_vdc", "smc_pflc", "ctc", "pd_g"}));
   c->add_option("--out", o->out_dir, "output directory (created)")->type_name("DIR")->required();
   addQuiet(c, *quiet);
-  return {c, [o, file, family, quiet, scenario_opt, family_opt, members_opt, list_opt, quantile_opt] {
+  return {c, [o, file, family, quiet, scenario_opt, family_opt, members_opt, list_opt, quantile_opt, fraction_opt] {
             o->progress = app::Progress::wanted(*quiet);
-            if (!(o->quantile > 0.0)) {
-              throw app::UsageError("tune: --quantile: '" + quantile_opt->results().front() + "': expected a number in (0, 1] (1: the worst member)");
-            }
             if (family_opt->count() > 0) return app::runFamilyTune(app::loadFamily(*family), *o);
             if (scenario_opt->count() == 0) throw app::UsageError("tune: give --scenario FILE or --family FILE (one of them)");
-            if (members_opt->count() > 0 || list_opt->count() > 0 || quantile_opt->count() > 0) {
+            if (members_opt->count() > 0 || list_opt->count() > 0 || quantile_opt->count() > 0 || fraction_opt->count() > 0) {
               throw app::UsageError(std::string("tune: ") +
-                                    (members_opt->count() > 0 ? "--members" : list_opt->count() > 0 ? "--member-list" : "--quantile") +
+                                    (members_opt->count() > 0       ? "--members"
+                                     : list_opt->count() > 0        ? "--member-list"
+                                     : quantile_opt->count() > 0    ? "--quantile"
+                                                                    : "--within-limits-fraction") +
                                     " is for --family only; allowed with --scenario: --controller, --out, --jobs, --quiet");
             }
             const config::Scenario s = config::loadScenario(*file);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -70,19 +71,35 @@ TuneFigures tuneFigures(const RunMetrics& m) {
   return c;
 }
 
+const char* figureRuleName(FigureRule rule) {
+  switch (rule) {
+    case FigureRule::finite: return "finite";
+    case FigureRule::settled: return "settled";
+    case FigureRule::within_limits: return "in limits";
+    case FigureRule::error: return "max|e_a|";
+    case FigureRule::post_fault_rmse: return "post RMSe";
+    case FigureRule::tie: break;
+  }
+  return "tie";
+}
+
 // Lexicographic, the same for every controller (docs/tuning.md): finite, then settled before
 // the fault, then (among settled ones) within the torque limits, then the smallest max
 // active-joint error over [t_c, end], then the smallest post-fault Cartesian RMSe.
-bool betterFigures(const TuneFigures& x, const TuneFigures& y) {
-  if (x.finite != y.finite) return x.finite;
-  if (x.converged != y.converged) return x.converged;
+FigureVerdict compareFigures(const TuneFigures& x, const TuneFigures& y, bool count_limits) {
+  if (x.finite != y.finite) return {x.finite ? -1 : 1, FigureRule::finite};
+  if (x.converged != y.converged) return {x.converged ? -1 : 1, FigureRule::settled};
   // Staying within the limits is a virtue only in a controller that does the job: among
   // candidates that never settle, a gentle one that loses the path must not beat one that
   // saturates and comes closer.
-  if (x.converged && x.within_limits != y.within_limits) return x.within_limits;
-  if (x.objective_rad != y.objective_rad) return x.objective_rad < y.objective_rad;
-  return score(x.post_fault_rmse_m) < score(y.post_fault_rmse_m);
+  if (count_limits && x.converged && x.within_limits != y.within_limits) return {x.within_limits ? -1 : 1, FigureRule::within_limits};
+  if (x.objective_rad != y.objective_rad) return {x.objective_rad < y.objective_rad ? -1 : 1, FigureRule::error};
+  const double rx = score(x.post_fault_rmse_m), ry = score(y.post_fault_rmse_m);
+  if (rx != ry) return {rx < ry ? -1 : 1, FigureRule::post_fault_rmse};
+  return {};
 }
+
+bool betterFigures(const TuneFigures& x, const TuneFigures& y) { return compareFigures(x, y, true).order < 0; }
 
 // The grids (docs/tuning.md). Shared lambda and the controllers' other settings stay as in the
 // scenario; only the listed gains are swept.
@@ -146,46 +163,91 @@ std::vector<TuneCandidate> tuneGrid(const std::string& name) {
 }
 
 
-std::vector<std::size_t> rankFamily(std::vector<FamilyCandidate>& cands, double quantile) {
-  // Each candidate's members worst first; the ranking member sits at the q-quantile.
-  std::vector<std::vector<std::size_t>> worst_first(cands.size());
-  std::vector<std::size_t> start(cands.size(), 0);
-  for (std::size_t i = 0; i < cands.size(); ++i) {
-    FamilyCandidate& c = cands[i];
-    std::vector<std::size_t>& w = worst_first[i];
+void checkFamilyRanking(double quantile, double within_limits_fraction) {
+  const auto check = [](const char* key, double v, const char* what) {
+    if (!(v > 0.0 && v <= 1.0)) {
+      throw UsageError(std::string("tune: ") + key + ": '" + fmt(v) + "': allowed: a number in (0, 1] (" + what + ")");
+    }
+  };
+  check("--quantile", quantile, "1: the worst member");
+  check("--within-limits-fraction", within_limits_fraction, "the members settled within the torque limits; default 0.95");
+}
+
+FamilyVerdict compareFamily(const FamilyCandidate& a, const FamilyCandidate& b) {
+  // 1. Finite in every member first: a member that diverges is a failure whatever the others do
+  // and whatever the quantile.
+  if (a.finite != b.finite) return {a.finite > b.finite ? -1 : 1, FamilyRule::finite_members};
+  // 2. The floor, then (below it) the fraction itself. Above it the fraction does not count, so
+  // the errors decide among candidates that all meet the bar.
+  if (a.meets_within_limits_floor != b.meets_within_limits_floor) {
+    return {a.meets_within_limits_floor ? -1 : 1, FamilyRule::within_limits_floor};
+  }
+  // Both candidates have the same number of members (the family's): counts compare as fractions.
+  if (!a.meets_within_limits_floor && a.settled_within_limits != b.settled_within_limits) {
+    return {a.settled_within_limits > b.settled_within_limits ? -1 : 1, FamilyRule::within_limits_fraction};
+  }
+  // 3. The ranking members, then the next better ones in turn: members beyond the quantile never
+  // count. The limits were rule 2's: here the members are judged without them, so the worst
+  // member is the one with the largest error, not the worst of those outside the limits.
+  for (std::size_t k = 0; k < a.counted_members.size() && k < b.counted_members.size(); ++k) {
+    const FigureVerdict v = compareFigures(a.members[a.counted_members[k]], b.members[b.counted_members[k]], false);
+    if (v.order != 0) return {v.order, k == 0 ? FamilyRule::ranking_member : FamilyRule::next_member, v.rule, k};
+  }
+  return {};
+}
+
+std::string familyRuleText(const FamilyVerdict& v) {
+  switch (v.rule) {
+    case FamilyRule::finite_members: return "finite members";
+    case FamilyRule::within_limits_floor: return "in-limits floor";
+    case FamilyRule::within_limits_fraction: return "in-limits fraction";
+    case FamilyRule::ranking_member: return std::string("ranking member: ") + figureRuleName(v.figure);
+    case FamilyRule::next_member: return "member +" + std::to_string(v.depth) + ": " + figureRuleName(v.figure);
+    case FamilyRule::tie: break;
+  }
+  return "tie";
+}
+
+std::vector<std::size_t> rankFamily(std::vector<FamilyCandidate>& cands, double quantile, double within_limits_fraction) {
+  checkFamilyRanking(quantile, within_limits_fraction);
+  for (FamilyCandidate& c : cands) {
+    // The candidate's members worst first; the ranking member sits at the q-quantile.
+    std::vector<std::size_t> w;
     for (std::size_t k = 0; k < c.members.size(); ++k) w.push_back(k);
-    std::stable_sort(w.begin(), w.end(), [&](std::size_t a, std::size_t b) { return betterFigures(c.members[b], c.members[a]); });
+    std::stable_sort(w.begin(), w.end(),
+                     [&](std::size_t a, std::size_t b) { return compareFigures(c.members[b], c.members[a], false).order < 0; });
     const std::size_t n = w.size();
     // The q-quantile of n members best first is member ceil(q n) - 1; worst first, n - ceil(q n).
     const auto q_n = static_cast<std::size_t>(std::ceil(quantile * static_cast<double>(n) - 1e-9));
-    start[i] = n - std::clamp<std::size_t>(q_n, 1, n);
-    c.ranking_member = n > 0 ? w[start[i]] : 0;
-    c.finite = c.settled = c.within_limits = 0;
+    const std::size_t start = n - std::clamp<std::size_t>(q_n, 1, n);
+    c.ranking_member = n > 0 ? w[start] : 0;
+    c.counted_members.assign(w.begin() + static_cast<std::ptrdiff_t>(std::min(start, n)), w.end());
+    c.finite = c.settled = c.within_limits = c.settled_within_limits = 0;
     for (const TuneFigures& f : c.members) {
       c.finite += f.finite;
       c.settled += f.converged;
       c.within_limits += f.within_limits;
+      // As rule 3 of the single-scenario ranking: the limits count only in a run that does the
+      // job, so a gentle candidate that never settles cannot meet the floor.
+      c.settled_within_limits += f.finite && f.converged && f.within_limits;
     }
+    // The floor in members, as the quantile: ceil(fraction n), the 1e-9 against rounding in fraction n.
+    const auto floor_n = static_cast<int>(std::ceil(within_limits_fraction * static_cast<double>(n) - 1e-9));
+    c.meets_within_limits_floor = n > 0 && c.settled_within_limits >= floor_n;
   }
   std::vector<std::size_t> order(cands.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    // The ranking members first, then the next better ones in turn: the members beyond the
-    // quantile never count.
-    const std::size_t na = worst_first[a].size(), nb = worst_first[b].size();
-    for (std::size_t ia = start[a], ib = start[b]; ia < na && ib < nb; ++ia, ++ib) {
-      const TuneFigures& x = cands[a].members[worst_first[a][ia]];
-      const TuneFigures& y = cands[b].members[worst_first[b][ib]];
-      if (betterFigures(x, y)) return true;
-      if (betterFigures(y, x)) return false;
-    }
-    return false;
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return compareFamily(cands[a], cands[b]).order < 0; });
+  for (std::size_t r = 0; r < order.size(); ++r) {
+    cands[order[r]].decided_by = r + 1 < order.size() ? familyRuleText(compareFamily(cands[order[r]], cands[order[r + 1]])) : "";
+  }
   return order;
 }
 
 std::vector<FamilyCandidate> tuneOnFamily(const std::vector<FamilyMember>& members, const std::string& controller,
                                           const std::vector<TuneCandidate>& candidates, const TuneOptions& o) {
+  checkFamilyRanking(o.quantile, o.within_limits_fraction);  // before the runs, not after them
   const std::size_t nm = members.size(), n = candidates.size() * nm;
   std::vector<FamilyCandidate> cands(candidates.size());
   for (std::size_t i = 0; i < cands.size(); ++i) {
@@ -204,7 +266,7 @@ std::vector<FamilyCandidate> tuneOnFamily(const std::vector<FamilyMember>& membe
         },
         o.jobs);
   }
-  const std::vector<std::size_t> order = rankFamily(cands, o.quantile);
+  const std::vector<std::size_t> order = rankFamily(cands, o.quantile, o.within_limits_fraction);
   std::vector<FamilyCandidate> ranked;
   ranked.reserve(order.size());
   for (std::size_t i : order) ranked.push_back(std::move(cands[i]));
@@ -230,19 +292,24 @@ int runFamilyTune(const RobustnessFamily& family, const TuneOptions& o) {
   }
   const std::vector<FamilyCandidate> ranked = tuneOnFamily(members, o.controller, tuneGrid(o.controller), o);
 
-  std::printf("tune %s on family %s: %zu candidates x %zu members; each ranked by its %s member (finite, settled before the\n"
-              "fault, (if settled) within torque limits, then max active-joint error over [t_c, end], then post-fault RMSe)\n",
-              o.controller.c_str(), family.name.c_str(), ranked.size(), members.size(),
-              o.quantile >= 1.0 ? "worst" : (fmt(o.quantile) + "-quantile").c_str());
-  std::printf("%-4s %-62s %7s %14s %16s %7s %7s %7s  %-36s %6s %6s %6s\n", "rank", "gains", "t_c [s]", "max|e_a| [rad]",
-              "post RMSe [mm]", "finite", "settled", "in lim", "ranking member", "finite", "settld", "in lim");
+  const std::string ranking = o.quantile >= 1.0 ? "worst" : fmt(o.quantile) + "-quantile";
+  std::printf("tune %s on family %s: %zu candidates x %zu members, ranked by 1. finite in more members, 2. settled within the\n"
+              "torque limits in >= %s of the members (below that: the larger fraction), 3. the %s member's figures (finite,\n"
+              "settled, (if settled) within limits, max active-joint error over [t_c, end], post-fault RMSe), then the next better\n"
+              "member's; \"decided by\": the rule that puts a candidate above the next one\n",
+              o.controller.c_str(), family.name.c_str(), ranked.size(), members.size(), fmt(o.within_limits_fraction).c_str(),
+              ranking.c_str());
+  std::printf("%-4s %-62s %7s %14s %16s %7s %7s %7s  %-36s %6s %6s %6s %7s  %s\n", "rank", "gains", "t_c [s]", "max|e_a| [rad]",
+              "post RMSe [mm]", "finite", "settled", "in lim", "ranking member", "finite", "settld", "in lim", "set+lim",
+              "decided by");
   Json jc = Json::array();
   for (std::size_t r = 0; r < ranked.size(); ++r) {
     const FamilyCandidate& c = ranked[r];
     const TuneFigures& w = c.members[c.ranking_member];
-    std::printf("%-4zu %s  %-36s %3d/%-2zu %3d/%-2zu %3d/%-2zu\n", r + 1, candidateTable(c.label, w).c_str(),
+    std::printf("%-4zu %s  %-36s %3d/%-2zu %3d/%-2zu %3d/%-2zu %3d/%-2zu%s %s\n", r + 1, candidateTable(c.label, w).c_str(),
                 members[c.ranking_member].name.c_str(), c.finite, members.size(), c.settled, members.size(), c.within_limits,
-                members.size());
+                members.size(), c.settled_within_limits, members.size(), c.meets_within_limits_floor ? "*" : " ",
+                c.decided_by.c_str());
     Json per = Json::array();
     for (std::size_t k = 0; k < members.size(); ++k) {
       Json m = figuresJson(c.members[k]);
@@ -254,13 +321,17 @@ int runFamilyTune(const RobustnessFamily& family, const TuneOptions& o) {
     e["members_finite"] = c.finite;
     e["members_settled"] = c.settled;
     e["members_within_torque_limits"] = c.within_limits;
+    e["members_settled_within_torque_limits"] = c.settled_within_limits;
+    e["meets_within_limits_fraction"] = c.meets_within_limits_floor;
+    e["decided_by"] = c.decided_by;
     e["members"] = per;
     jc.push_back(e);
   }
+  std::printf("(set+lim: members settled before the fault and within the torque limits; *: meets the floor)\n");
   Json names = Json::array();
   for (const FamilyMember& m : members) names.push_back(m.name);
   const Json j = {{"family", family.name}, {"source", family.source_path}, {"controller", o.controller},
-                  {"quantile", o.quantile}, {"members", names}, {"candidates", jc}};
+                  {"quantile", o.quantile}, {"within_limits_fraction", o.within_limits_fraction}, {"members", names}, {"candidates", jc}};
   std::string path;
   writeJson(j, o.out_dir, o.controller, path);
   std::printf("best: %s (wrote %s)\n", ranked.front().label.c_str(), path.c_str());
