@@ -215,6 +215,6 @@ target_link_libraries(test_state_estimator PRIVATE tdvdc_app tdvdc_alloc_counter
 tdvdc_test(test_can_fd_heartbeat test_can_fd_heartbeat.cpp)
 target_link_libraries(test_can_fd_heartbeat PRIVATE tdvdc_app)
 
-# tdvdc tune --family: candidates ranked by their worst member (docs/tuning.md "Family mode").
+# tdvdc tune --family: candidates ranked by finiteness, the torque-limits floor, then their worst member (docs/tuning.md "Family mode").
 tdvdc_test(test_tune_family test_tune_family.cpp)
 target_link_libraries(test_tune_family PRIVATE tdvdc_app)

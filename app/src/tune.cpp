@@ -295,8 +295,8 @@ int runFamilyTune(const RobustnessFamily& family, const TuneOptions& o) {
   const std::string ranking = o.quantile >= 1.0 ? "worst" : fmt(o.quantile) + "-quantile";
   std::printf("tune %s on family %s: %zu candidates x %zu members, ranked by 1. finite in more members, 2. settled within the\n"
               "torque limits in >= %s of the members (below that: the larger fraction), 3. the %s member's figures (finite,\n"
-              "settled, (if settled) within limits, max active-joint error over [t_c, end], post-fault RMSe), then the next better\n"
-              "member's; \"decided by\": the rule that puts a candidate above the next one\n",
+              "settled, max active-joint error over [t_c, end], post-fault RMSe; the limits were rule 2's), then the next\n"
+              "better member's; \"decided by\": the rule that puts a candidate above the next one\n",
               o.controller.c_str(), family.name.c_str(), ranked.size(), members.size(), fmt(o.within_limits_fraction).c_str(),
               ranking.c_str());
   std::printf("%-4s %-62s %7s %14s %16s %7s %7s %7s  %-36s %6s %6s %6s %7s  %s\n", "rank", "gains", "t_c [s]", "max|e_a| [rad]",
