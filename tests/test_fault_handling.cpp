@@ -21,6 +21,7 @@
 #include "runner.hpp"
 #include "soak.hpp"
 #include "tdvdc/firmware/control_cycle.hpp"
+#include "tdvdc/firmware/dynamics.hpp"
 #include "tdvdc/firmware/task_feasibility.hpp"
 #include "tdvdc/sim_hal/sim_drives.hpp"
 #include "test_support.hpp"
@@ -183,6 +184,50 @@ TEST(FaultHandling, FaultNearTheEndOfARunIsStillRecorded) {
 
 namespace tdvdc {
 namespace {
+
+// Issue 12 item 5 (docs/results.md "A dead wrist 1 under load"): at 2 s on the paper path wrist 1
+// holds up the wrist and the flange; dead, it is refused for its passive load. The check's figure
+// comes from the nominal (Table 1) model, which puts far less gravity torque on joint 4 than the
+// plant does: the figure is a lower bound, and the refusal holds a fortiori with a payload.
+TEST(TaskFeasibility, ADeadWristOneIsRefusedForItsLoadWhichTheNominalModelUnderstates) {
+  const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
+  const fw::CubicPath path = fw::makePath(s.experiment.path);
+  test::Task task(s.firmware.nominal_model, path, s.experiment.path.flange_orientation_W,
+                  s.experiment.path.ik_branch_guess_rad, s.firmware.task);
+  const fw::TaskFeasibility f(task.model(), task, s.experiment.duration_s, s.firmware.feasibility);
+  const double t_s = 2.0;
+  fw::InfeasibleReason why = fw::InfeasibleReason::kNone;
+  EXPECT_FALSE(f.feasible(1u << 3, t_s, &why));
+  EXPECT_EQ(why, fw::InfeasibleReason::kPassiveLoad);
+  const fw::FeasibilityMargins m = f.margins(3, t_s);
+  EXPECT_GT(m.passive_drift_rad_s2, s.firmware.feasibility.max_passive_drift_rad_s2);
+  // The load at the pose of t_s itself, on the nominal model and on the plant's (no payload).
+  task.reset();
+  fw::JointReference ref;
+  const double T = task.period_s();
+  for (long k = 0; k <= std::lround(t_s / T); ++k) {
+    task.update(static_cast<double>(k) * T, fw::kNoJoints, fw::JointVec::Zero(), fw::JointVec::Zero(), ref);
+  }
+  const fw::ControlModel plant(s.plant.model, 1.0);
+  double tau4_Nm[2] = {0, 0}, M44_kgm2[2] = {0, 0};
+  const fw::Chain* chains[2] = {&task.model().chain(), &plant.chain()};
+  for (int i = 0; i < 2; ++i) {
+    fw::JointVec tau;
+    fw::inverseDynamics(*chains[i], ref.q_rad, ref.qd_rad_s, ref.qdd_rad_s2, tau);
+    fw::JointMat M;
+    fw::massMatrix(*chains[i], ref.q_rad, M);
+    tau4_Nm[i] = tau[3];
+    M44_kgm2[i] = M(3, 3);
+  }
+  std::printf("wrist 1 at %.1f s (q4 %.3f rad): check's suffix figures: passive load %.2f rad/s^2 (limit %.1f), travel %.4f m "
+              "(limit %.3f), torque fraction %.3f; at this pose: nominal tau_req,4 %.3f N m / M44 %.4f kg m^2 = %.1f rad/s^2, "
+              "plant (no payload) %.3f N m / %.4f = %.1f rad/s^2\n",
+              t_s, ref.q_rad[3], m.passive_drift_rad_s2, s.firmware.feasibility.max_passive_drift_rad_s2, m.passive_effect_m,
+              s.firmware.feasibility.max_passive_effect_m, m.torque_fraction, tau4_Nm[0], M44_kgm2[0], tau4_Nm[0] / M44_kgm2[0],
+              tau4_Nm[1], M44_kgm2[1], tau4_Nm[1] / M44_kgm2[1]);
+  // The plant carries more on joint 4 than the nominal model says.
+  EXPECT_GT(std::abs(tau4_Nm[1]), std::abs(tau4_Nm[0]));
+}
 
 TEST(TaskFeasibility, OnThePaperPathOnlyTheWristsCanGoPassive) {
   const config::Scenario s = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5.yaml");
