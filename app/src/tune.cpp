@@ -92,7 +92,9 @@ FigureVerdict compareFigures(const TuneFigures& x, const TuneFigures& y, bool co
   // Staying within the limits is a virtue only in a controller that does the job: among
   // candidates that never settle, a gentle one that loses the path must not beat one that
   // saturates and comes closer.
-  if (count_limits && x.converged && x.within_limits != y.within_limits) return {x.within_limits ? -1 : 1, FigureRule::within_limits};
+  if (count_limits && x.converged && x.within_limits != y.within_limits) {
+    return {x.within_limits ? -1 : 1, FigureRule::within_limits};
+  }
   if (x.objective_rad != y.objective_rad) return {x.objective_rad < y.objective_rad ? -1 : 1, FigureRule::error};
   const double rx = score(x.post_fault_rmse_m), ry = score(y.post_fault_rmse_m);
   if (rx != ry) return {rx < ry ? -1 : 1, FigureRule::post_fault_rmse};
@@ -330,8 +332,10 @@ int runFamilyTune(const RobustnessFamily& family, const TuneOptions& o) {
   std::printf("(set+lim: members settled before the fault and within the torque limits; *: meets the floor)\n");
   Json names = Json::array();
   for (const FamilyMember& m : members) names.push_back(m.name);
-  const Json j = {{"family", family.name}, {"source", family.source_path}, {"controller", o.controller},
-                  {"quantile", o.quantile}, {"within_limits_fraction", o.within_limits_fraction}, {"members", names}, {"candidates", jc}};
+  const Json j = {{"family", family.name},        {"source", family.source_path},
+                  {"controller", o.controller},   {"quantile", o.quantile},
+                  {"within_limits_fraction", o.within_limits_fraction},
+                  {"members", names},             {"candidates", jc}};
   std::string path;
   writeJson(j, o.out_dir, o.controller, path);
   std::printf("best: %s (wrote %s)\n", ranked.front().label.c_str(), path.c_str());
