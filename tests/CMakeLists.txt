@@ -196,6 +196,11 @@ add_test(NAME check_config_bad_inputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_bad_inputs.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
                  ${CMAKE_BINARY_DIR}/test-out/check_config_bad_inputs)
 set_tests_properties(check_config_shipped check_config_bad_inputs PROPERTIES LABELS config TIMEOUT 300)
+# Under the sanitizers the shipped-file check's strace part cannot hold: LeakSanitizer stops the
+# world at exit with a clone and fails under ptrace (exit 1). Label nosan there; release runs it.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  set_tests_properties(check_config_shipped PROPERTIES LABELS "config;nosan")
+endif()
 
 # The TDE stability margin (docs/controller.md "Stability margin").
 tdvdc_test(test_tde_margin test_tde_margin.cpp)
