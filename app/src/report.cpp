@@ -100,6 +100,8 @@ Json metricsJson(const RunMetrics& m) {
       {"finite", m.finite},
       {"diverged_at_s", m.finite ? Json(nullptr) : jsonNumber(m.diverged_at_s)},
       {"within_torque_limits", m.within_torque_limits},
+      {"first_clamp_s", m.first_clamp_s < 0.0 ? Json(nullptr) : jsonNumber(m.first_clamp_s)},
+      {"first_clamp_joint", m.first_clamp_joint},
       {"fault_time_s", m.fault_time_s < 0.0 ? Json(nullptr) : jsonNumber(m.fault_time_s)},
       {"detected_at_s", m.detected_at_s < 0.0 ? Json(nullptr) : jsonNumber(m.detected_at_s)},
       {"detected_code", m.detected_code},

@@ -174,7 +174,16 @@ void RunMeter::afterCompute(long k, double t) {
     ++post_n_;
     m_.post_fault_cart_max_m = std::max(m_.post_fault_cart_max_m, e_cart_.norm());
   }
-  if (out.saturated != fw::kNoJoints) m_.within_torque_limits = false;
+  // Only a clamp that reaches a drive counts: once a stop has switched a drive off (latched) the
+  // controller's command to it is not delivered, clamped or not.
+  const auto clamped = static_cast<fw::JointMask>(out.saturated & commands.enable);
+  if (clamped != fw::kNoJoints && m_.within_torque_limits) {
+    m_.within_torque_limits = false;
+    m_.first_clamp_s = t;
+    for (int j = fw::kNumJoints - 1; j >= 0; --j) {
+      if (fw::inMask(clamped, j)) m_.first_clamp_joint = j + 1;
+    }
+  }
   m_.max_passive_required_torque_Nm = std::max(m_.max_passive_required_torque_Nm, out.passive_required_torque_max_Nm);
   if (k % record_every_ == 0) record(t, p_true, q_true);
   // The TDE's acceleration against the plant's over the period that ended now.

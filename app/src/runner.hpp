@@ -31,6 +31,8 @@ struct RunMetrics {
                                        // than 5x its speed limit, or the flange 1 m off the path)
   double diverged_at_s = -1.0;         // < 0: never
   bool within_torque_limits = true;    // no command was ever clamped
+  double first_clamp_s = -1.0;         // when a command was first clamped, < 0: never
+  int first_clamp_joint = 0;           // 1-based, the lowest clamped joint then; 0 = none
   double wall_s = 0.0;
   double fault_time_s = -1.0;          // first dead-actuator fault, < 0: none
   // With fault_handling: monitor, the first confirmed fault and the mode at the end.
