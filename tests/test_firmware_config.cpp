@@ -8,6 +8,7 @@
 
 #include "config/config_error.hpp"
 #include "config/firmware_file.hpp"
+#include "config/yaml_checked.hpp"
 #include "tdvdc/firmware/assembly.hpp"
 
 namespace tdvdc {
@@ -22,7 +23,20 @@ TEST(FirmwareConfig, EveryShippedScenarioLoadsAndAssemblesWithoutTheSimulator) {
     // Robustness families live beside the scenarios (docs/scenario_format.md "Robustness family").
     if (e.path().filename().string().ends_with("_family.yaml")) continue;
     SCOPED_TRACE(e.path().string());
-    const fw::FirmwareConfig c = config::loadFirmwareConfig(e.path().string());
+    fw::FirmwareConfig c;
+    try {
+      c = config::loadFirmwareConfig(e.path().string());
+    } catch (const config::ConfigError& err) {
+      // The one refusal a shipped scenario may draw: a Kalman filter sized from the simulated
+      // plant's encoder. Alone, the firmware must be told the drives' encoder, and says so at the
+      // key; told it (here the realistic preset's 2^20 counts, 0.5 count of noise), it assembles.
+      const std::string what = err.what();
+      ASSERT_NE(what.find("estimator: got 'kalman' without encoder_counts_per_rev"), std::string::npos) << what;
+      const config::ConfigFileText file = config::readConfigFile(e.path().string());
+      c = config::readFirmwareSections(config::parseYamlText(file.text, e.path().string()), file.base_dir, true);
+      c.estimator.encoder_counts_per_rev = 1u << 20;
+      c.estimator.encoder_noise_counts = 0.5;
+    }
     EXPECT_GT(c.period_s, 0.0);
     EXPECT_FALSE(c.controllers.names().empty());
     EXPECT_NE(c.nominal_model_path.find("ur10_paper_table1.yaml"), std::string::npos);

@@ -107,6 +107,59 @@ TEST(Scenario, RealisticAtOneKilohertz) {
   EXPECT_LE(r["td_vdc"].max_active_err_after_tc_rad, 4e-3);
 }
 
+// A shipped scenario's text with edits (each `from` must occur once), parsed where it lives.
+config::Scenario editedScenario(const std::string& file, const std::vector<std::pair<std::string, std::string>>& edits) {
+  std::ifstream in(test::kDataDir + "/scenarios/" + file);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const auto& [from, to] : edits) {
+    const std::size_t at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    EXPECT_EQ(text.find(from, at + 1), std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+  }
+  return config::parseScenario(text, file, test::kDataDir + "/scenarios");
+}
+
+// Issue 12's coarse case: 2^18 counts with 1 count of noise, joint 5 dead at 5.5 s. The
+// encoder-differentiated first velocity sample is noise (about 0.2 rad/s); seeding the
+// estimator with it put the shoulder at its torque limit 2 ms in. Start-up is from rest.
+TEST(StartUp, CoarseEncodersStartWithinTheTorqueLimits) {
+  const config::Scenario s = editedScenario(
+      "paper_ur10_j5_realistic.yaml", {{"  preset: realistic\n", "  preset: realistic\n  encoder_counts_per_rev: 262144\n  encoder_noise_counts: 1.0\n"},
+                                       {"at_s: 2.0}", "at_s: 5.5}"}});
+  const app::RunMetrics m = app::runController(s, "td_vdc", 1000).metrics;
+  std::printf("coarse: finite %d, in limits %d (first clamp %.4f s, joint %d), t_c %.3f s, max|e_a| %.3e rad, post-fault %.4f mm\n",
+              m.finite, m.within_torque_limits, m.first_clamp_s, m.first_clamp_joint, m.t_c_s, m.max_active_err_after_tc_rad,
+              1e3 * m.post_fault_cart_rmse_m);
+  EXPECT_TRUE(m.finite);
+  EXPECT_TRUE(m.within_torque_limits) << "first clamp at " << m.first_clamp_s << " s on joint " << m.first_clamp_joint;
+  EXPECT_LE(m.max_active_err_after_tc_rad, 2e-3);
+  EXPECT_LE(m.post_fault_cart_rmse_m, 0.2e-3);
+}
+
+// The soft start (task.start_settle_time_s): the reference begins where the arm is and joins the
+// path within the settle time; without it the reference begins on the path, 0.02 rad away.
+TEST(StartUp, TheSoftStartBeginsAtTheArmAndJoinsThePathWithinItsSettleTime) {
+  const config::Scenario soft = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic.yaml");
+  ASSERT_EQ(soft.firmware.task.start_settle_time_s, 0.5);
+  const config::Scenario step = editedScenario("paper_ur10_j5_realistic.yaml", {{"start_settle_time_s: 0.5", "start_settle_time_s: 0"}});
+  const app::RunResult a = app::runController(soft, "td_vdc", 1);
+  const app::RunResult b = app::runController(step, "td_vdc", 1);
+  double e0_soft = 0.0, e0_step = 0.0;
+  for (int j = 0; j < 6; ++j) {
+    e0_soft = std::max(e0_soft, std::abs(a.series.joint_err_rad[0][static_cast<std::size_t>(j)]));
+    e0_step = std::max(e0_step, std::abs(b.series.joint_err_rad[0][static_cast<std::size_t>(j)]));
+  }
+  std::printf("first reference error: soft %.3e rad, step %.3e rad; t_c soft %.3f s, step %.3f s\n", e0_soft, e0_step,
+              a.metrics.t_c_s, b.metrics.t_c_s);
+  EXPECT_LE(e0_soft, 1e-4);  // a few counts of 2^20 and their noise
+  EXPECT_NEAR(e0_step, 0.02, 1e-4);
+  EXPECT_TRUE(a.metrics.converged);
+  EXPECT_LE(a.metrics.t_c_s, 0.5);  // 2 % of the initial 39 mm within the settle time
+  EXPECT_TRUE(a.metrics.within_torque_limits);
+  EXPECT_LE(a.metrics.max_active_err_after_tc_rad, 2e-3);
+}
+
 TEST(Scenario, FrictionlessPassiveJointReallySwings) {
   auto r = runScenario("paper_ur10_j5_free.yaml", {"td_vdc"});
   const auto& td = r["td_vdc"];

@@ -238,14 +238,14 @@ std::string loadError(const std::string& file, const std::string& extra) {
 }
 
 TEST(StateEstimator, ScenarioKeyDefaultsToLowpassAndTakesThePlantsEncoder) {
-  const config::Scenario base = config::parseScenario(scenarioText("paper_ur10_j5_realistic.yaml", ""), "s.yaml", ".");
+  const config::Scenario base = config::parseScenario(scenarioText("paper_ur10_j5_realistic_detect.yaml", ""), "s.yaml", ".");
   EXPECT_EQ(base.firmware.estimator.kind, fw::EstimatorKind::kLowPass);
-  const config::Scenario k = config::parseScenario(scenarioText("paper_ur10_j5_realistic.yaml", "estimator: kalman"), "s.yaml", ".");
+  const config::Scenario k = config::parseScenario(scenarioText("paper_ur10_j5_realistic_detect.yaml", "estimator: kalman"), "s.yaml", ".");
   EXPECT_EQ(k.firmware.estimator.kind, fw::EstimatorKind::kKalman);
   EXPECT_EQ(k.firmware.estimator.encoder_counts_per_rev, 1u << 20);
   EXPECT_EQ(k.firmware.estimator.encoder_noise_counts, 0.5);
   const config::Scenario own = config::parseScenario(
-      scenarioText("paper_ur10_j5_realistic.yaml",
+      scenarioText("paper_ur10_j5_realistic_detect.yaml",
                    "estimator: {kind: kalman, encoder_counts_per_rev: 262144, encoder_noise_counts: 1, jerk_scale: 2}"),
       "s.yaml", ".");
   EXPECT_EQ(own.firmware.estimator.encoder_counts_per_rev, 262144u);
@@ -253,14 +253,14 @@ TEST(StateEstimator, ScenarioKeyDefaultsToLowpassAndTakesThePlantsEncoder) {
 }
 
 TEST(StateEstimator, BadScenarioKeysAreRefusedAtTheirKey) {
-  std::string w = loadError("paper_ur10_j5_realistic.yaml", "estimator: kalmn");
+  std::string w = loadError("paper_ur10_j5_realistic_detect.yaml", "estimator: kalmn");
   EXPECT_NE(w.find("estimator"), std::string::npos) << w;
   EXPECT_NE(w.find("kalmn"), std::string::npos) << w;
   EXPECT_NE(w.find("lowpass"), std::string::npos) << w;
-  w = loadError("paper_ur10_j5_realistic.yaml", "estimator: {kind: kalman, jerk_scale: 0}");
+  w = loadError("paper_ur10_j5_realistic_detect.yaml", "estimator: {kind: kalman, jerk_scale: 0}");
   EXPECT_NE(w.find("estimator.jerk_scale"), std::string::npos) << w;
   EXPECT_NE(w.find("'0'"), std::string::npos) << w;
-  w = loadError("paper_ur10_j5_realistic.yaml", "estimator: {kind: kalman, cutoff_hz: 3}");
+  w = loadError("paper_ur10_j5_realistic_detect.yaml", "estimator: {kind: kalman, cutoff_hz: 3}");
   EXPECT_NE(w.find("cutoff_hz"), std::string::npos) << w;
   // An ideal plant encoder gives a Kalman filter no measurement noise to work from.
   w = loadError("paper_ur10_j5.yaml", "estimator: kalman");

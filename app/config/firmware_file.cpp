@@ -272,13 +272,14 @@ fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string
 
   const YamlField task = requireKey(root, "task");
   requireKeys(task, {"position_gain_per_s", "null_gain_per_s", "damping_m", "passive_velocity_filter_hz",
-                     "acceleration_filter_hz"});
+                     "acceleration_filter_hz", "start_settle_time_s"});
   c.task.period_s = c.period_s;
   c.task.position_gain_per_s = readDouble(requireKey(task, "position_gain_per_s"), NumberRange::nonNegative());
   c.task.null_gain_per_s = readDouble(requireKey(task, "null_gain_per_s"), NumberRange::nonNegative());
   c.task.damping_m = readDouble(requireKey(task, "damping_m"), NumberRange::nonNegative());
   c.task.passive_velocity_filter_hz = readDouble(requireKey(task, "passive_velocity_filter_hz"), NumberRange::nonNegative());
   c.task.acceleration_filter_hz = readDouble(requireKey(task, "acceleration_filter_hz"), NumberRange::nonNegative());
+  if (auto f = optionalKey(task, "start_settle_time_s")) c.task.start_settle_time_s = readDouble(*f, NumberRange::nonNegative());
 
   c.lambda_per_s = readDouble(requireKey(root, "lambda_per_s"), NumberRange::positive());
   c.velocity_filter_hz = readDouble(requireKey(root, "velocity_filter_hz"), NumberRange{0.0, 0.5 / c.period_s, false, true});

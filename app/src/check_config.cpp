@@ -363,6 +363,7 @@ void printScenario(Printer& p, const cfg::Scenario& s) {
   p.kv("damping_m", num(f.task.damping_m));
   p.kv("passive_velocity_filter_hz", num(f.task.passive_velocity_filter_hz));
   p.kv("acceleration_filter_hz", num(f.task.acceleration_filter_hz));
+  p.kv("start_settle_time_s", num(f.task.start_settle_time_s));
   p.close();
   p.kv("fault_handling", f.fault_handling == fw::FaultHandling::kMonitor                ? "monitor"
                          : f.fault_handling == fw::FaultHandling::kKnownInstantChecked ? "known_instant_checked"

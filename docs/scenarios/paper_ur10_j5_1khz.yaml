@@ -33,10 +33,17 @@ task:
   damping_m: 1.0e-4
   passive_velocity_filter_hz: 0.0
   acceleration_filter_hz: 20.0
+  # Soft start: the reference starts where the arm is, at rest, and joins the path within 0.5 s
+  # (docs/controller.md "Start-up"), as a deployed arm would; the paper's step start stays in
+  # paper_ur10_j5.
+  start_settle_time_s: 0.5
 faults:
   - {joint: 5, kind: actuator_dead_reported, at_s: 2.0}
 lambda_per_s: 20.0        # shared by all controllers: VDC required velocity, SMC surface slope
 velocity_filter_hz: 100.0 # measured-velocity low-pass for every controller (0 = off)
+# q̇ and q̈ from the Kalman filter on the encoder (docs/controller.md "State estimator"): it beat
+# the low-pass chain on the robustness family; velocity_filter_hz is then unused.
+estimator: kalman
 controllers:
   # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5_1khz.yaml --controller NAME
   # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).

@@ -2,7 +2,7 @@
 # noise and encoder-differentiated velocity, 0.01 N m torque steps, a one-period transport delay
 # and a 2 kg payload no controller knows about (the "realistic" preset of docs/simulation.md).
 # 10 kHz TDE on quantized encoders needs filtering (docs/derivations.md §16): every controller and the
-# task get the same 250 Hz velocity low-pass; TD-VDC also filters its estimate H at 150 Hz.
+# task get q̇ from the same Kalman filter (TD-VDC its q̈ too); TD-VDC also filters its estimate H.
 # Format: docs/scenario_format.md.
 name: paper_ur10_j5_realistic
 description: "paper_ur10_j5 with 2^20-count encoders + noise, torque steps, one-period delay, unknown 2 kg payload"
@@ -35,10 +35,17 @@ task:
   damping_m: 1.0e-4
   passive_velocity_filter_hz: 0.0
   acceleration_filter_hz: 50.0
+  # Soft start: the reference starts where the arm is, at rest, and joins the path within 0.5 s
+  # (docs/controller.md "Start-up"), as a deployed arm would; the paper's step start stays in
+  # paper_ur10_j5.
+  start_settle_time_s: 0.5
 faults:
   - {joint: 5, kind: actuator_dead_reported, at_s: 2.0}
 lambda_per_s: 20.0        # shared by all controllers: VDC required velocity, SMC surface slope
 velocity_filter_hz: 250.0 # measured-velocity low-pass for every controller (0 = off)
+# q̇ and q̈ from the Kalman filter on the encoder (docs/controller.md "State estimator"): it beat
+# the low-pass chain on the robustness family; velocity_filter_hz is then unused.
+estimator: kalman
 controllers:
   # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5_realistic.yaml --controller NAME
   # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).

@@ -82,6 +82,8 @@ void validate(const CartesianTaskParams& p) {
   require(p.null_gain_per_s >= 0.0, "null_gain_per_s", p.null_gain_per_s, "a gain >= 0 1/s");
   require(p.rejoin_settle_time_s >= 0.05 && p.rejoin_settle_time_s <= 60.0, "rejoin_settle_time_s", p.rejoin_settle_time_s,
           "a time in [0.05, 60] s");
+  require(p.start_settle_time_s == 0.0 || (p.start_settle_time_s >= 0.05 && p.start_settle_time_s <= 60.0),
+          "start_settle_time_s", p.start_settle_time_s, "0 (off: start on the path) or a time in [0.05, 60] s");
   require(p.damping_m >= 0.0 && p.damping_m < 0.1, "damping_m", p.damping_m, "a damping in [0, 0.1) m");
   const double nyquist = 0.5 / p.period_s;
   require(p.passive_velocity_filter_hz >= 0.0 && p.passive_velocity_filter_hz < nyquist,
@@ -103,6 +105,7 @@ CartesianTask::CartesianTask(const ControlModel& model, const CubicPath& path, c
   alpha_qd_p_ = lowPassGain(params_.passive_velocity_filter_hz, params_.period_s);
   alpha_qdd_ = lowPassGain(params_.acceleration_filter_hz, params_.period_s);
   blend_omega_ = 6.6 / params_.rejoin_settle_time_s;  // critically damped: 99.9 % gone by then
+  start_blend_omega_ = params_.start_settle_time_s > 0.0 ? 6.6 / params_.start_settle_time_s : 0.0;
   // The whole path must be reachable on one continuous IK branch.
   JointVec q = q_branch_guess_rad;
   if (!ik_.solveNearest(pose(path_.waypoint(0).p_W_m, R_d_), q, q)) {
@@ -144,6 +147,8 @@ void CartesianTask::reset() noexcept {
   qd_ref_prev_.setZero();
   blend_pending_ = false;
   blending_ = false;
+  first_update_ = true;
+  active_blend_omega_ = blend_omega_;
   offset_q_.setZero();
   offset_qd_.setZero();
 }
@@ -167,6 +172,7 @@ bool CartesianTask::nominalReference(double t_s) noexcept {
 }
 
 void CartesianTask::startBlend(const JointVec& q_meas_rad, const JointVec& qd_meas_rad_s) noexcept {
+  active_blend_omega_ = blend_omega_;
   blend_pending_ = true;
   blend_q_ = q_meas_rad;
   blend_qd_ = qd_meas_rad_s;
@@ -175,6 +181,17 @@ void CartesianTask::startBlend(const JointVec& q_meas_rad, const JointVec& qd_me
 bool CartesianTask::update(double t_s, JointMask passive, const JointVec& q_meas_rad,
                            const JointVec& qd_meas_rad_s, JointReference& ref) noexcept {
   const bool ok = compute(t_s, passive, q_meas_rad, qd_meas_rad_s, ref);
+  if (first_update_) {
+    first_update_ = false;
+    if (start_blend_omega_ > 0.0 && !blend_pending_) {
+      // Soft start: the arm is wherever it was switched on; a step from there to the path would
+      // ask for k_v times the initial error at once (hundreds of N m on the shoulder).
+      blend_pending_ = true;
+      blend_q_ = q_meas_rad;
+      blend_qd_ = qd_meas_rad_s;
+      active_blend_omega_ = start_blend_omega_;
+    }
+  }
   if (blend_pending_) {
     // The offset from the measured state to the task's reference, decaying from here on: the
     // reference starts exactly where the arm is and how it moves.
@@ -188,7 +205,7 @@ bool CartesianTask::update(double t_s, JointMask passive, const JointVec& q_meas
   }
   if (blending_) {
     // Critically damped decay at omega: continuous q, qd; settles in ~6.6 / omega.
-    const double w = blend_omega_;
+    const double w = active_blend_omega_;
     const JointVec offset_qdd = -2.0 * w * offset_qd_ - w * w * offset_q_;
     ref.q_rad += offset_q_;
     ref.qd_rad_s += offset_qd_;

@@ -38,10 +38,12 @@ void ControlCycle::reset(const DriveSamples& first) noexcept {
   t_s_ = 0.0;
   dt_s_ = params_.period_s;
   drive_ = first;
-  for (int j = 0; j < kNumJoints; ++j) {
-    q_[j] = first[static_cast<std::size_t>(j)].position_rad;
-    qd_[j] = first[static_cast<std::size_t>(j)].velocity_rad_s;
-  }
+  // Start-up is from rest: the brakes held the arm until now. The first velocity sample is not
+  // taken as the seed: on an encoder drive it is one difference of noisy counts (0.1-0.2 rad/s
+  // at 2^18-2^20 counts, 1e-4 s), which a soft start or the Kalman filter would take as motion,
+  // and TD-VDC's q̈ would differentiate (the shoulder at its torque limit 2 ms in).
+  for (int j = 0; j < kNumJoints; ++j) q_[j] = first[static_cast<std::size_t>(j)].position_rad;
+  qd_.setZero();
   qdd_.setZero();
   if (kalman_) kalman_->reset(q_, qd_);
   task_.reset();
@@ -107,7 +109,7 @@ void ControlCycle::estimate(const DriveSamples& drive, double t_s, double dt_s) 
     const auto k = static_cast<std::size_t>(j);
     if (!kalman_) {
       const double v = drive[k].velocity_rad_s;
-      qd_[j] = cycle_ == 0 ? v : qd_[j] + alpha_v_ * (v - qd_[j]);
+      qd_[j] = qd_[j] + alpha_v_ * (v - qd_[j]);
     }
     // What the encoder said last while it was still moving (a frozen or silent one repeats itself).
     const bool changed = cycle_ == 0 || q_[j] != prev_q_rad_[j];

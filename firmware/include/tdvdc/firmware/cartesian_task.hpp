@@ -35,6 +35,10 @@ struct CartesianTaskParams {
   double passive_velocity_filter_hz = 0.0;  // low-pass on the measured passive velocities; 0 = off
   double acceleration_filter_hz = 0.0;      // low-pass on qdd_A; 0 = off
   double rejoin_settle_time_s = 1.0;        // startBlend(): the offset decays within ~this time
+  // Soft start: > 0, the first reference after reset() starts at the measured state and joins the
+  // path within this time (the same blend as a rejoin); 0, it starts on the path and the controller
+  // closes the initial error by itself (the paper's convergence phase, Table 2's t_c).
+  double start_settle_time_s = 0.0;
 };
 
 void validate(const CartesianTaskParams& params);
@@ -114,7 +118,10 @@ class CartesianTask : public JointReferenceSource {
   bool first_underactuated_ = true;
   JointVec qd_passive_filt_ = JointVec::Zero();
   JointVec qd_ref_prev_ = JointVec::Zero();
-  double blend_omega_ = 6.6;
+  double blend_omega_ = 6.6;        // the rejoin's
+  double start_blend_omega_ = 0.0;  // the soft start's, 0: none
+  double active_blend_omega_ = 6.6; // the blend under way
+  bool first_update_ = true;        // the next update() is the first since reset()
   bool blend_pending_ = false;
   bool blending_ = false;
   JointVec blend_q_ = JointVec::Zero(), blend_qd_ = JointVec::Zero();
