@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <numbers>
@@ -18,9 +19,11 @@
 #include "config/scenario_file.hpp"
 #include "loop_fixture.hpp"
 #include "rt_run.hpp"
+#include "tdvdc/firmware/assembly.hpp"
 #include "tdvdc/firmware/control_model.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
 #include "tdvdc/firmware/state_estimator.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/hal/sim_clock.hpp"
 #include "test_support.hpp"
 
@@ -291,6 +294,80 @@ TEST(StateEstimator, AssembledLoopWithKalmanAllocatesNothing) {
   EXPECT_TRUE(saw_underactuated) << "first fault " << fw::faultName(run->rtCycle().control().firstFault().code) << " on joint "
                                  << run->rtCycle().control().firstFault().joint + 1 << " at cycle " << first_fault_cycle;
   EXPECT_TRUE(run->rtCycle().control().qdd().allFinite());
+}
+
+}  // namespace
+}  // namespace tdvdc
+
+namespace tdvdc {
+namespace {
+
+// The Ĥ cut-off rule (docs/controller.md "The Ĥ cut-off rule"): the smaller of a fraction of the
+// slowest joint's Kalman bandwidth and a fraction of the loop rate.
+double slowestBandwidth_hz(const fw::EstimatorParams& e, double T, const fw::JointVec& jerk) {
+  double slowest = 1e300;
+  const double r = fw::encoderVariance_rad2(e.encoder_counts_per_rev, e.encoder_noise_counts);
+  for (int j = 0; j < fw::kNumJoints; ++j) {
+    const fw::KalmanGain k = fw::steadyStateKalmanGain(T, jerk[j], r);
+    slowest = std::min(slowest, std::cbrt(k[2] / T) / (2.0 * std::numbers::pi));
+  }
+  return slowest;
+}
+
+TEST(TdeFilterRule, FollowsTheEncoderAndThePeriod) {
+  fw::JointVec jerk;  // the jerk rule's scales on the Table 1 nominal at the paper's start pose
+  jerk << 7.6e4, 2.5e4, 4.0e4, 1.1e6, 2.3e6, 3.3e7;
+  fw::EstimatorParams fine;
+  fine.kind = fw::EstimatorKind::kKalman;
+  fine.encoder_counts_per_rev = 1u << 20;
+  fine.encoder_noise_counts = 0.5;
+  fw::EstimatorParams coarse = fine;
+  coarse.encoder_counts_per_rev = 1u << 18;
+  coarse.encoder_noise_counts = 1.0;
+  const double fine_10k = fw::tdeFilterRule_hz(fine, 1e-4, jerk);
+  const double coarse_10k = fw::tdeFilterRule_hz(coarse, 1e-4, jerk);
+  const double fine_1k = fw::tdeFilterRule_hz(fine, 1e-3, jerk);
+  std::printf("tde_filter_hz auto: 2^20 at 10 kHz %.1f Hz, 2^18 at 10 kHz %.1f Hz, 2^20 at 1 kHz %.1f Hz\n", fine_10k,
+              coarse_10k, fine_1k);
+  // At 10 kHz the estimator's noise limit binds, and a coarser encoder lowers it.
+  EXPECT_NEAR(fine_10k, fw::kTdeFilterFraction * slowestBandwidth_hz(fine, 1e-4, jerk), 1e-9);
+  EXPECT_NEAR(coarse_10k, fw::kTdeFilterFraction * slowestBandwidth_hz(coarse, 1e-4, jerk), 1e-9);
+  EXPECT_LT(coarse_10k, 0.7 * fine_10k);
+  EXPECT_LT(fine_10k, fw::kTdeFilterPeriodFraction / 1e-4);
+  // At 1 kHz the loop delay binds: 30 Hz.
+  EXPECT_DOUBLE_EQ(fine_1k, fw::kTdeFilterPeriodFraction / 1e-3);
+  // The rule is the Kalman filter's: with the low-pass chain it is refused, saying so.
+  fw::EstimatorParams lowpass;
+  try {
+    (void)fw::tdeFilterRule_hz(lowpass, 1e-4, jerk);
+    ADD_FAILURE() << "auto accepted without the Kalman estimator";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("kalman"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("tde_filter_hz"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TdeFilterRule, AutoInAScenarioIsResolvedByTheAssemblyForItsEncoder) {
+  const config::Scenario s = config::parseScenario(
+      scenarioText("paper_ur10_j5_realistic.yaml", ""), "s.yaml", ".");
+  ASSERT_TRUE(s.firmware.controllers.td_vdc->tde_filter_auto);
+  fw::AssemblyOptions o;
+  o.horizon_s = 2.0;
+  const fw::FirmwareAssembly a(s.firmware, s.experiment.path, o);
+  const auto& td = dynamic_cast<const fw::TdVdcController&>(a.controller());
+  EXPECT_FALSE(td.params().tde_filter_auto);
+  EXPECT_GT(td.params().tde_filter_hz, 100.0);
+  EXPECT_LT(td.params().tde_filter_hz, 300.0);
+  std::printf("paper_ur10_j5_realistic: tde_filter_hz auto = %.1f Hz\n", td.params().tde_filter_hz);
+  // A misspelt value is refused at its key.
+  std::string text = scenarioText("paper_ur10_j5_realistic.yaml", "");
+  text.replace(text.find("tde_filter_hz: auto"), 19, "tde_filter_hz: autp");
+  try {
+    (void)config::parseScenario(text, "s.yaml", ".");
+    ADD_FAILURE() << "tde_filter_hz: autp accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("tde_filter_hz"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

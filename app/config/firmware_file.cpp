@@ -178,7 +178,12 @@ void readControllers(const YamlField& c, double lambda, double period, const fw:
     p.kj_Nms_per_rad = readDouble(requireKey(*f, "kj_Nms_per_rad"), NumberRange::nonNegative());
     p.coulomb_compensation = readBool(requireKey(*f, "coulomb_compensation"));
     p.friction_smoothing_rad_s = readDouble(requireKey(*f, "friction_smoothing_rad_s"), NumberRange::positive());
-    p.tde_filter_hz = readDouble(requireKey(*f, "tde_filter_hz"), NumberRange::nonNegative());
+    const YamlField tde_filter = requireKey(*f, "tde_filter_hz");
+    if (tde_filter.node.IsScalar() && tde_filter.node.Scalar() == "auto") {
+      p.tde_filter_auto = true;  // resolved by the assembly, from the Kalman filter (docs/controller.md)
+    } else {
+      p.tde_filter_hz = readDouble(tde_filter, NumberRange::nonNegative());
+    }
     check(*f, [&] {
       fw::validate(p);  // gamma first: the model is scaled by it
       const fw::ControlModel model(nominal, p.gamma);

@@ -258,7 +258,7 @@ void printControllers(Printer& p, const fw::ControllerGains& g) {
     p.kv("kj_Nms_per_rad", num(g.td_vdc->kj_Nms_per_rad));
     p.kv("coulomb_compensation", boolean(g.td_vdc->coulomb_compensation));
     p.kv("friction_smoothing_rad_s", num(g.td_vdc->friction_smoothing_rad_s));
-    p.kv("tde_filter_hz", num(g.td_vdc->tde_filter_hz));
+    p.kv("tde_filter_hz", g.td_vdc->tde_filter_auto ? std::string("auto") : num(g.td_vdc->tde_filter_hz));
     p.close();
   }
   if (g.smc_pflc) {

@@ -2,7 +2,9 @@
 
 #include "tdvdc/firmware/dynamics.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -65,6 +67,11 @@ std::unique_ptr<Controller> makeController(const FirmwareConfig& config, Control
   switch (kind) {
     case ControllerKind::kTdVdc: {
       TdVdcParams p = *c.td_vdc;
+      if (p.tde_filter_auto) {
+        throw std::invalid_argument(
+            "firmware: controllers.td_vdc.tde_filter_hz = auto is not resolved; allowed: a cut-off in Hz, or auto "
+            "through FirmwareAssembly (tdeFilterRule_hz)");
+      }
       if (real_time) p.verify_theorem1 = false;
       return std::make_unique<TdVdcController>(model, p);
     }
@@ -73,6 +80,24 @@ std::unique_ptr<Controller> makeController(const FirmwareConfig& config, Control
     case ControllerKind::kPdG: return std::make_unique<PdGravityController>(model, *c.pd_g);
   }
   throw std::invalid_argument("firmware: unknown controller kind");
+}
+
+double tdeFilterRule_hz(const EstimatorParams& estimator, double period_s, const JointVec& jerk_rad_s3) {
+  if (estimator.kind != EstimatorKind::kKalman) {
+    throw std::invalid_argument(
+        "firmware: controllers.td_vdc.tde_filter_hz = auto needs the Kalman estimator (the rule is a fraction of its "
+        "bandwidth); allowed: estimator kalman, or a cut-off in Hz");
+  }
+  const JointStateEstimator kalman(estimator, period_s, jerk_rad_s3);
+  double slowest_hz = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < kNumJoints; ++j) {
+    const double k_qdd = kalman.gains()(2, j);
+    slowest_hz = std::min(slowest_hz, std::cbrt(k_qdd / period_s) / (2.0 * 3.141592653589793));
+  }
+  // Two limits: the estimator's noise (a fraction of its bandwidth: Ĥ must not pass the q̈ noise
+  // the filter lets through) and the loop's delay (the TDE closes a loop through one period and
+  // the drive's latency; its low-pass must stay well below the loop rate).
+  return std::min(kTdeFilterFraction * slowest_hz, kTdeFilterPeriodFraction / period_s);
 }
 
 namespace {
@@ -93,20 +118,26 @@ FirmwareAssembly::FirmwareAssembly(const FirmwareConfig& config, const TaskPath&
   }
   model_ = std::make_unique<ControlModel>(config_.nominal_model, modelGamma(config_, options_.controller));
   path_ = makePath(path);
-  controller_ = makeController(config_, options_.controller, *model_, options_.real_time);
   config_.task.period_s = T;
   task_ = std::make_unique<CartesianTask>(*model_, path_, path.flange_orientation_W, path.ik_branch_guess_rad, config_.task);
+  JointVec jerk_rad_s3 = JointVec::Ones();
+  if (config_.estimator.kind == EstimatorKind::kKalman) {
+    // The jerk rule's inertia: the nominal model's at the path's start (docs/controller.md).
+    JointMat mass_kgm2;
+    massMatrix(model_->chain(), task_->startJoints(), mass_kgm2);
+    jerk_rad_s3 = kalmanJerkScale_rad_s3(mass_kgm2, config_.nominal_model);
+  }
+  if (config_.controllers.td_vdc && config_.controllers.td_vdc->tde_filter_auto) {
+    config_.controllers.td_vdc->tde_filter_hz = tdeFilterRule_hz(config_.estimator, T, jerk_rad_s3);
+    config_.controllers.td_vdc->tde_filter_auto = false;  // resolved
+  }
+  controller_ = makeController(config_, options_.controller, *model_, options_.real_time);
 
   ControlCycleParams cycle_params;
   cycle_params.period_s = T;
   cycle_params.velocity_filter_hz = config_.velocity_filter_hz;
   cycle_params.estimator = config_.estimator;
-  if (config_.estimator.kind == EstimatorKind::kKalman) {
-    // The jerk rule's inertia: the nominal model's at the path's start (docs/controller.md).
-    JointMat mass_kgm2;
-    massMatrix(model_->chain(), task_->startJoints(), mass_kgm2);
-    cycle_params.estimator_jerk_rad_s3 = kalmanJerkScale_rad_s3(mass_kgm2, config_.nominal_model);
-  }
+  if (config_.estimator.kind == EstimatorKind::kKalman) cycle_params.estimator_jerk_rad_s3 = jerk_rad_s3;
   cycle_params.flight_post_trigger_records = records(config_.flight_recorder.aftermath_s, T);
   cycle_params.holding_model = model_.get();
   if (config_.fault_handling == FaultHandling::kMonitor) {

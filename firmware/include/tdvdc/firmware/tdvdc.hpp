@@ -41,11 +41,21 @@ struct TdVdcParams {
   bool coulomb_compensation = true;        // the paper's xi_c sign(qdr) term of (8)
   double friction_smoothing_rad_s = 1e-3;  // sign(x) ~ tanh(x / eps)
   double tde_filter_hz = 0.0;       // first-order low-pass on H_hat; 0 = off
+  // tde_filter_hz from the rule (kTdeFilterFraction of the slowest joint's Kalman bandwidth, set
+  // by the assembly from the configured encoder and period; docs/controller.md). Needs kalman.
+  bool tde_filter_auto = false;
   // Underactuated: after solving Theorem 1, recompute the torques by a full recursion (an
   // independent check, reported as ControlOutput::passive_required_torque_max_Nm) instead of the
   // exact linear correction (one link pass less). On in the simulated studies, off in `tdvdc run`.
   bool verify_theorem1 = true;
 };
+
+// The Ĥ cut-off rule (docs/controller.md "The Ĥ cut-off rule"), two limits, both measured on the
+// robustness family: this fraction of the slowest joint's Kalman bandwidth (k_q̈ / T)^(1/3) / 2π
+// (the q̈ noise the filter passes), ...
+inline constexpr double kTdeFilterFraction = 0.75;
+// ... and at most this fraction of the loop rate, cut-off × period (the TDE's loop delay).
+inline constexpr double kTdeFilterPeriodFraction = 0.03;
 
 // Throws std::invalid_argument naming the parameter, its value and the allowed range.
 void validate(const TdVdcParams& params);
