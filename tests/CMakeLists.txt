@@ -81,8 +81,10 @@ target_link_libraries(test_fault_handling PRIVATE tdvdc_app)
 # takes ~4 min on two idle cores and much longer on a loaded machine: an hour's timeout.
 set(TDVDC_TEST_PROPERTIES LABELS long TIMEOUT 3600)
 tdvdc_test(test_long_runs test_long_runs.cpp)
+tdvdc_test(test_family_bars test_family_bars.cpp)
 unset(TDVDC_TEST_PROPERTIES)
 target_link_libraries(test_long_runs PRIVATE tdvdc_app)
+target_link_libraries(test_family_bars PRIVATE tdvdc_app nlohmann_json::nlohmann_json)
 
 # The real-time run mode (issue 5): run files, determinism, no allocation over every mode, the
 # overrun reaction, the watchdog's trip; then a 10 s wall-clock run of the example run file at

@@ -47,7 +47,7 @@ estimator: kalman
 controllers:
   # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5_1khz.yaml --controller NAME
   # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).
-  td_vdc: {gamma: 1.9, kv_per_s: 20, kj_Nms_per_rad: 1, coulomb_compensation: true,
+  td_vdc: {gamma: 1.9, kv_per_s: 40, kj_Nms_per_rad: 0.5, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, tde_filter_hz: auto}
   smc_pflc: {k_per_s: 640, eta_rad_s2: 400, phi_rad_s: 0.2, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
