@@ -108,7 +108,7 @@ const app::FamilyMember& member(const std::vector<app::FamilyMember>& all, const
   throw std::runtime_error("no member " + prefix);
 }
 
-TEST(RobustnessFamily, AnInfeasibleDeadJointStopsTheArmWhereTheUncheckedSwitchDiverges) {
+TEST(RobustnessFamily, AnInfeasibleDeadJointStopsTheArmWhereTheUncheckedSwitchSaturates) {
   const app::RobustnessFamily f = app::loadFamily(kFamily);
   ASSERT_EQ(f.fault_handling, fw::FaultHandling::kKnownInstantChecked);
   const std::vector<app::FamilyMember> all = app::drawMembers(f);
@@ -126,7 +126,15 @@ TEST(RobustnessFamily, AnInfeasibleDeadJointStopsTheArmWhereTheUncheckedSwitchDi
   EXPECT_LT(checked.max_joint_drift_after_stop_rad, 0.5);
   s.firmware.fault_handling = fw::FaultHandling::kKnownInstant;
   const app::RunMetrics unchecked = app::runController(s, "td_vdc", 1000).metrics;
-  EXPECT_FALSE(unchecked.finite);  // the passive wrist swings past 5x its speed limit at 3.4 s
+  std::printf("m37 unchecked: finite %d, passive excursion %.3f rad, within limits %d, first clamp %.4f s joint %d, max|e_a| after the fault %.4f rad\n",
+              unchecked.finite, unchecked.max_passive_excursion_rad, unchecked.within_torque_limits, unchecked.first_clamp_s,
+              unchecked.first_clamp_joint, unchecked.max_active_err_after_fault_rad);
+  // Carrying on: the passive wrist falls through 1.8 rad and the drives are at their limits 23 ms
+  // after the fault (with the gains before the family tuning it diverged at 3.4 s).
+  EXPECT_GT(unchecked.max_passive_excursion_rad, 1.0);
+  EXPECT_FALSE(unchecked.within_torque_limits);
+  EXPECT_LT(unchecked.first_clamp_s, s.experiment.faults[0].at_s + 0.1);
+  EXPECT_GT(unchecked.first_clamp_s, s.experiment.faults[0].at_s);
   EXPECT_EQ(unchecked.final_mode, "underactuated");
 
   config::Scenario j5 = member(all, "m02").scenario;  // joint 5 at 1.3 s: feasible

@@ -182,6 +182,13 @@ TEST(TuneFamily, ACandidateBestOnOneMemberButWorstOnAnotherLoses) {
   ASSERT_EQ(members[1].scenario.firmware.period_s, 1e-3);
   ASSERT_EQ(members[1].scenario.plant.sim.transport_delay_cycles, 2);
   for (app::FamilyMember& m : members) {
+    // The bases' filters before the Kalman estimator and the Ĥ cut-off rule (the low-pass chain,
+    // Ĥ at 150 / 50 Hz, the step start), where k_j = 1 made the 1 kHz joint 6 loop unstable.
+    fw::FirmwareConfig& fc = m.scenario.firmware;
+    fc.estimator.kind = fw::EstimatorKind::kLowPass;
+    fc.controllers.td_vdc->tde_filter_auto = false;
+    fc.controllers.td_vdc->tde_filter_hz = fc.period_s > 5e-4 ? 50.0 : 150.0;
+    fc.task.start_settle_time_s = 0.0;
     m.scenario.experiment.duration_s = 0.5;
     m.scenario.experiment.faults.resize(1);
     m.scenario.experiment.faults[0].joint = 5;

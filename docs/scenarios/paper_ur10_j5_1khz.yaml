@@ -45,11 +45,12 @@ velocity_filter_hz: 100.0 # measured-velocity low-pass for every controller (0 =
 # the low-pass chain on the robustness family; velocity_filter_hz is then unused.
 estimator: kalman
 controllers:
-  # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5_1khz.yaml --controller NAME
-  # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).
+  # Gains: the best of `build/bin/tdvdc tune --family docs/scenarios/robustness_family.yaml --controller NAME
+  # --member-list <the family's 21 1 kHz members>` for each controller (docs/tuning.md "Shipped gains
+  # from the family mode").
   td_vdc: {gamma: 1.9, kv_per_s: 40, kj_Nms_per_rad: 0.5, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, tde_filter_hz: auto}
-  smc_pflc: {k_per_s: 640, eta_rad_s2: 400, phi_rad_s: 0.2, friction_compensation: true,
+  smc_pflc: {k_per_s: 320, eta_rad_s2: 200, phi_rad_s: 0.002, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
-  ctc: {kp_per_s2: 102400, kd_per_s: 1280, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
-  pd_g: {kp_Nm_per_rad: [8000, 8000, 4000, 800, 800, 100], kd_Nms_per_rad: [800, 800, 400, 40, 40, 4]}
+  ctc: {kp_per_s2: 102400, kd_per_s: 320, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
+  pd_g: {kp_Nm_per_rad: [16000, 16000, 8000, 1600, 1600, 200], kd_Nms_per_rad: [100, 100, 50, 5, 5, 0.5]}

@@ -54,6 +54,7 @@ TaskFeasibility::TaskFeasibility(const ControlModel& model, const CartesianTask&
   }
   const Chain& chain = model.chain();
   CartesianTask sweep = task;
+  sweep.followPathOnly();  // the path's own poses, not a soft start from the zero state fed below
   sweep.reset();
   JointReference ref;
   const double T = task.period_s();

@@ -131,6 +131,7 @@ std::vector<JointVec> pathPoses(CartesianTask task, double duration_s, double st
     throw std::invalid_argument("path poses: duration_s = " + std::to_string(duration_s) + ", step_s = " +
                                 std::to_string(step_s) + "; allowed: duration >= 0, step > 0, finite");
   }
+  task.followPathOnly();  // the path's own poses, not a soft start from the zero state fed below
   task.reset();
   std::vector<JointVec> poses;
   JointReference ref;

@@ -87,6 +87,9 @@ class CartesianTask : public JointReferenceSource {
   // (q and qd continuous), settling within rejoin_settle_time_s.
   void startBlend(const JointVec& q_meas_rad, const JointVec& qd_meas_rad_s) noexcept override;
   [[nodiscard]] bool blending() const noexcept { return blending_ || blend_pending_; }
+  // No soft start from here on (reset() keeps it off): for a copy that sweeps the path itself at
+  // set-up (the feasibility table, the TDE margin's poses), fed no measured state.
+  void followPathOnly() noexcept { start_blend_omega_ = 0.0; }
 
   // The fully actuated IK joint path at the last update (the posture reference).
   [[nodiscard]] const JointReference& nominal() const noexcept { return nominal_; }
