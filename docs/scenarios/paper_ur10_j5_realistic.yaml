@@ -47,8 +47,9 @@ velocity_filter_hz: 250.0 # measured-velocity low-pass for every controller (0 =
 # the low-pass chain on the robustness family; velocity_filter_hz is then unused.
 estimator: kalman
 controllers:
-  # Gains: the best of `build/bin/tdvdc tune --scenario docs/scenarios/paper_ur10_j5_realistic.yaml --controller NAME
-  # --out out/tune` for each controller (grids, ranking and the tables: docs/tuning.md).
+  # Gains: the best of `build/bin/tdvdc tune --family docs/scenarios/robustness_family.yaml --controller NAME
+  # --member-list <the first 16 of the family's 10/5 kHz members>` for each controller (docs/tuning.md
+  # "Shipped gains from the family mode").
   td_vdc: {gamma: 0.5, kv_per_s: 160, kj_Nms_per_rad: 2, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, tde_filter_hz: auto}
   smc_pflc: {k_per_s: 40, eta_rad_s2: 400, phi_rad_s: 0.001, friction_compensation: true,
