@@ -52,7 +52,7 @@ controllers:
   # "Shipped gains from the family mode").
   td_vdc: {gamma: 0.5, kv_per_s: 160, kj_Nms_per_rad: 2, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, tde_filter_hz: auto}
-  smc_pflc: {k_per_s: 40, eta_rad_s2: 400, phi_rad_s: 0.001, friction_compensation: true,
+  smc_pflc: {k_per_s: 640, eta_rad_s2: 50, phi_rad_s: 0.2, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
   ctc: {kp_per_s2: 102400, kd_per_s: 160, friction_compensation: true, friction_smoothing_rad_s: 1.0e-3}
   pd_g: {kp_Nm_per_rad: [256000, 256000, 128000, 25600, 25600, 3200], kd_Nms_per_rad: [800, 800, 400, 40, 40, 4]}
