@@ -18,6 +18,7 @@
 #include "config/scenario_file.hpp"
 #include "report.hpp"
 #include "runner.hpp"
+#include "tdvdc/firmware/assembly.hpp"
 #include "test_support.hpp"
 
 namespace tdvdc {
@@ -158,6 +159,30 @@ TEST(StartUp, TheSoftStartBeginsAtTheArmAndJoinsThePathWithinItsSettleTime) {
   EXPECT_LE(a.metrics.t_c_s, 0.5);  // 2 % of the initial 39 mm within the settle time
   EXPECT_TRUE(a.metrics.within_torque_limits);
   EXPECT_LE(a.metrics.max_active_err_after_tc_rad, 2e-3);
+}
+
+// The set-up sweeps of the path (the feasibility table) see the path, whatever the start: a soft
+// start must not blend their copy of the task from the zero state they feed it.
+TEST(StartUp, TheFeasibilityTableIsThePathsWithOrWithoutTheSoftStart) {
+  config::Scenario soft = config::loadScenario(test::kDataDir + "/scenarios/paper_ur10_j5_realistic.yaml");
+  ASSERT_GT(soft.firmware.task.start_settle_time_s, 0.0);
+  soft.firmware.fault_handling = fw::FaultHandling::kKnownInstantChecked;
+  config::Scenario step = soft;
+  step.firmware.task.start_settle_time_s = 0.0;
+  fw::AssemblyOptions o;
+  o.horizon_s = 2.0;
+  const fw::FirmwareAssembly a(soft.firmware, soft.experiment.path, o);
+  const fw::FirmwareAssembly b(step.firmware, step.experiment.path, o);
+  ASSERT_NE(a.feasibility(), nullptr);
+  ASSERT_NE(b.feasibility(), nullptr);
+  for (double t : {0.0, 0.1, 0.3, 0.6, 1.2}) {
+    for (int j = 0; j < 6; ++j) {
+      const fw::FeasibilityMargins ma = a.feasibility()->margins(j, t), mb = b.feasibility()->margins(j, t);
+      EXPECT_DOUBLE_EQ(ma.sigma_min_m, mb.sigma_min_m) << "t " << t << " joint " << j;
+      EXPECT_DOUBLE_EQ(ma.torque_fraction, mb.torque_fraction) << "t " << t << " joint " << j;
+      EXPECT_DOUBLE_EQ(ma.passive_drift_rad_s2, mb.passive_drift_rad_s2) << "t " << t << " joint " << j;
+    }
+  }
 }
 
 TEST(Scenario, FrictionlessPassiveJointReallySwings) {

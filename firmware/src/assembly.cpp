@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -92,7 +93,7 @@ double tdeFilterRule_hz(const EstimatorParams& estimator, double period_s, const
   double slowest_hz = std::numeric_limits<double>::infinity();
   for (int j = 0; j < kNumJoints; ++j) {
     const double k_qdd = kalman.gains()(2, j);
-    slowest_hz = std::min(slowest_hz, std::cbrt(k_qdd / period_s) / (2.0 * 3.141592653589793));
+    slowest_hz = std::min(slowest_hz, std::cbrt(k_qdd / period_s) / (2.0 * std::numbers::pi));
   }
   // Two limits: the estimator's noise (a fraction of its bandwidth: Ĥ must not pass the q̈ noise
   // the filter lets through) and the loop's delay (the TDE closes a loop through one period and

@@ -186,9 +186,7 @@ bool CartesianTask::update(double t_s, JointMask passive, const JointVec& q_meas
     if (start_blend_omega_ > 0.0 && !blend_pending_) {
       // Soft start: the arm is wherever it was switched on; a step from there to the path would
       // ask for k_v times the initial error at once (hundreds of N m on the shoulder).
-      blend_pending_ = true;
-      blend_q_ = q_meas_rad;
-      blend_qd_ = qd_meas_rad_s;
+      startBlend(q_meas_rad, qd_meas_rad_s);
       active_blend_omega_ = start_blend_omega_;
     }
   }

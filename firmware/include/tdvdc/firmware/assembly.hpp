@@ -79,7 +79,8 @@ class FirmwareAssembly {
 std::unique_ptr<Controller> makeController(const FirmwareConfig& config, ControllerKind kind, const ControlModel& model,
                                            bool real_time = false);
 // The TD-VDC Ĥ cut-off rule (tde_filter_hz: auto): kTdeFilterFraction of the slowest joint's
-// bandwidth of the Kalman filter these parameters give at this period, capped below Nyquist.
+// bandwidth of the Kalman filter these parameters give at this period, and at most
+// kTdeFilterPeriodFraction / period_s.
 // Throws std::invalid_argument unless the estimator is kalman.
 double tdeFilterRule_hz(const EstimatorParams& estimator, double period_s, const JointVec& jerk_rad_s3);
 // The gamma the control model must carry for `kind` (TD-VDC's, 1 for the others).
