@@ -261,6 +261,75 @@ TEST(Baselines, CollocatedPflGivesCommandedActiveAccelerationsForAnyPassiveSet) 
   std::printf("collocated PFL: worst |qdd_A - v_A| = %.3g rad/s^2\n", worst);
 }
 
+TEST(Baselines, CollocatedPflWithBrakedJointsGivesTheCommandedAccelerationsOfTheArmTheyHold) {
+  // A safe stop brakes the joints it cannot drive: the arm is then the chain with those joints
+  // locked (qdd_B = 0, the brake supplying whatever holds them). On that arm, the active joints
+  // get v_A exactly; had the law solved the braked joints as free (plain PFL), they would not.
+  const fw::RobotModel m = test::paperModel();
+  const ExactPlant plant(m);
+  const fw::SmcPflcParams sp = smcNoFriction();
+  const fw::ComputedTorqueParams cp = ctcNoFriction();
+  test::SmcPflc smc(m, sp);
+  test::Ctc ctc(m, cp);
+  // (passive, braked) pairs: one braked wrist, a braked and a free joint, all passive braked.
+  const std::vector<std::pair<fw::JointMask, fw::JointMask>> sets = {
+      {maskOf({4}), maskOf({4})}, {maskOf({4, 5}), maskOf({4})}, {maskOf({2, 5, 6}), maskOf({5, 6})},
+      {maskOf({4, 5, 6}), maskOf({4, 5, 6})}};
+  // The locked arm: qdd_B = 0 and M_UU qdd_U = tau_U - h_U over the unlocked joints U.
+  auto locked = [&](const fw::ControlInput& in, const fw::JointVec& tau, fw::JointMask B) {
+    fw::JointMat M;
+    fw::massMatrix(plant.chain, in.q_rad, M);
+    fw::JointVec h;
+    fw::inverseDynamics(plant.chain, in.q_rad, in.qd_rad_s, fw::JointVec::Zero(), h);
+    std::vector<int> U;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      if (!fw::inMask(B, j)) U.push_back(j);
+    }
+    Eigen::MatrixXd Muu(U.size(), U.size());
+    Eigen::VectorXd r(U.size());
+    for (std::size_t a = 0; a < U.size(); ++a) {
+      r[static_cast<Eigen::Index>(a)] = tau[U[a]] - h[U[a]];
+      for (std::size_t b = 0; b < U.size(); ++b) Muu(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) = M(U[a], U[b]);
+    }
+    const Eigen::VectorXd x = Muu.ldlt().solve(r);
+    fw::JointVec qdd = fw::JointVec::Zero();
+    for (std::size_t a = 0; a < U.size(); ++a) qdd[U[a]] = x[static_cast<Eigen::Index>(a)];
+    return qdd;
+  };
+  std::mt19937_64 rng(5);
+  double worst = 0.0, worst_unbraked = 0.0;
+  for (const auto& [P, B] : sets) {
+    for (int k = 0; k < 30; ++k) {
+      const fw::ControlInput in = randomInput(rng);
+      const std::array<std::pair<fw::Controller*, fw::JointVec>, 2> cases = {
+          std::pair<fw::Controller*, fw::JointVec>{&smc, smcV(sp, in)},
+          std::pair<fw::Controller*, fw::JointVec>{&ctc, ctcV(cp, in)}};
+      for (const auto& [c, v] : cases) {
+        for (bool braked : {true, false}) {
+          c->setPassive(P, in.q_rad, in.qd_rad_s);
+          if (braked) c->setBraked(B);
+          fw::ControlOutput out;
+          c->step(in, out);
+          const fw::JointVec qdd = locked(in, out.tau_Nm, B);
+          for (int j = 0; j < fw::kNumJoints; ++j) {
+            if (fw::inMask(P, j)) {
+              EXPECT_EQ(out.tau_Nm[j], 0.0) << c->name() << " joint " << j + 1;
+            } else if (braked) {
+              EXPECT_NEAR(qdd[j], v[j], 1e-9) << c->name() << " joint " << j + 1 << " passive " << int(P);
+              worst = std::max(worst, std::abs(qdd[j] - v[j]));
+            } else {
+              worst_unbraked = std::max(worst_unbraked, std::abs(qdd[j] - v[j]));
+            }
+          }
+        }
+      }
+    }
+  }
+  std::printf("PFL on the locked arm: worst |qdd_A - v_A| = %.3g rad/s^2 told of the brakes, %.3g not told\n", worst,
+              worst_unbraked);
+  EXPECT_GT(worst_unbraked, 1e-3);  // the premise: the free-joint solution is wrong on a held arm
+}
+
 TEST(Baselines, PassiveJointsGiveZeroAndIgnoreTheirReference) {
   const fw::RobotModel m = test::paperModel();
   test::SmcPflc smc(m, {});

@@ -9,6 +9,7 @@
 #include <numbers>
 #include <random>
 
+#include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
 #include "tdvdc/sim_hal/plant.hpp"
@@ -268,6 +269,111 @@ TEST(TdVdc, BadParametersAreRefusedWithKeyAndRange) {
   p = {};
   p.tde_filter_hz = 6000.0;
   EXPECT_THAT(refusal(p), HasSubstr("tde_filter_hz = 6000"));
+}
+
+TEST(TdVdc, TheJointSideGainIsCappedPerJointByTheLoopGainRule) {
+  // k_j (qdr - qd) on a joint of inertia J, closed through the period and the drive's latency, is
+  // a loop with gain a = k_j T / J per period: the rule keeps a <= kJointLoopGainMax per joint, so
+  // one scalar k_j serves the shoulder (J ~ 8 kg m^2) and the last wrist (J ~ 1e-3 kg m^2).
+  const fw::RobotModel model = test::paperModel();
+  const fw::Chain chain = fw::makeChain(model);
+  fw::JointMat M;
+  fw::massMatrix(chain, test::loadedPose(), M);
+  for (double T : {1e-3, 1e-4}) {
+    const fw::JointVec cap = fw::kjCapRule_Nms_per_rad(M, T);
+    for (int j = 0; j < fw::kNumJoints; ++j) EXPECT_DOUBLE_EQ(cap[j], fw::kJointLoopGainMax * M(j, j) / T) << j;
+    fw::TdVdcParams p;
+    p.period_s = T;
+    p.kj_Nms_per_rad = 4.0;
+    p.kj_cap_Nms_per_rad = cap;
+    const test::TdVdc c(model, p);
+    for (int j = 0; j < fw::kNumJoints; ++j) EXPECT_DOUBLE_EQ(c.jointGains_Nms_per_rad()[j], std::min(4.0, cap[j])) << j;
+  }
+  // At 1 kHz the last wrist joint is held to 0.3 J / T (about 0.3 N m s/rad), the others keep 4.
+  const fw::JointVec cap_1k = fw::kjCapRule_Nms_per_rad(M, 1e-3);
+  EXPECT_LT(cap_1k[5], 1.0);
+  EXPECT_GT(cap_1k.head<5>().minCoeff(), 4.0);
+  // Without a rule (the default), k_j is every joint's.
+  const test::TdVdc plain(model, [] {
+    fw::TdVdcParams p;
+    p.kj_Nms_per_rad = 4.0;
+    return p;
+  }());
+  EXPECT_EQ(plain.jointGains_Nms_per_rad(), fw::JointVec::Constant(4.0));
+
+  auto refusal = [&](const fw::JointVec& caps) -> std::string {
+    fw::TdVdcParams p;
+    p.kj_cap_Nms_per_rad = caps;
+    try {
+      test::TdVdc c(model, p);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "accepted";
+  };
+  fw::JointVec caps = fw::JointVec::Constant(1.0);
+  caps[2] = 0.0;
+  EXPECT_THAT(refusal(caps), HasSubstr("kj_cap_Nms_per_rad (joint 3) = 0 is not allowed"));
+  caps[2] = std::nan("");
+  EXPECT_THAT(refusal(caps), HasSubstr("kj_cap_Nms_per_rad (joint 3) = nan"));
+  EXPECT_THROW(fw::kjCapRule_Nms_per_rad(M, 0.0), std::invalid_argument);
+  fw::JointMat singular = M;
+  singular(4, 4) = 0.0;
+  try {
+    (void)fw::kjCapRule_Nms_per_rad(singular, 1e-3);
+    ADD_FAILURE() << "a zero inertia was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("joint 5 has 0"));
+  }
+}
+
+TEST(TdVdc, ABrakedPassiveJointIsTakenAtRestNotSolvedAsAFreeSwing) {
+  // A safe stop brakes the joints it cannot drive. Theorem 1 would solve such a joint's motion as
+  // a free swing under gravity and integrate it into its required velocity, which then drives the
+  // links beyond it against a joint that is in fact held.
+  // The TDE's memory says the wrist was receiving its gravity torque when it died (as in the cycle
+  // of the fault): Ĥ forgets it over its filter's time, and Theorem 1 meanwhile solves a fall.
+  const fw::RobotModel model = test::paperModel();
+  fw::TdVdcParams p;
+  p.gamma = 1.0;
+  p.kj_Nms_per_rad = 0.5;
+  p.tde_filter_hz = 50.0;
+  const fw::JointVec q = test::loadedPose();
+  const fw::JointVec qd = fw::JointVec::Zero();
+  fw::JointVec gravity_Nm;
+  fw::gravityTorques(fw::makeChain(model), q, gravity_Nm);
+  constexpr int kWrist1 = 3;
+  constexpr fw::JointMask kDead = 1u << kWrist1;
+  fw::ControlInput in;
+  in.q_rad = q;
+  in.qd_rad_s = qd;
+  in.ref.q_rad = q;
+  double drift_free = 0.0, drift_braked = 0.0, braked_command = 0.0;
+  for (bool braked : {false, true}) {
+    test::TdVdc c(model, p);
+    c.reset(q, qd, gravity_Nm);
+    c.setPassive(kDead, q, qd);
+    if (braked) c.setBraked(kDead | (1u << 1));  // bits outside the passive set are ignored
+    fw::ControlOutput out;
+    for (int k = 0; k < 200; ++k) c.step(in, out);  // the arm held at rest for 20 ms
+    const double drift = std::abs(c.requiredVelocity_rad_s()[kWrist1]);
+    (braked ? drift_braked : drift_free) = drift;
+    if (braked) braked_command = std::abs(out.tau_Nm[kWrist1]);
+  }
+  std::printf("wrist 1 dead at rest for 20 ms: its required velocity %.3g rad/s free (Theorem 1), %.3g braked\n",
+              drift_free, drift_braked);
+  EXPECT_GT(drift_free, 1e-3);  // Theorem 1's free swing (the premise: it would drift)
+  EXPECT_EQ(drift_braked, 0.0);  // the measured velocity
+  EXPECT_EQ(braked_command, 0.0);
+  // setPassive clears the brake set: the next passive set starts free.
+  test::TdVdc c(model, p);
+  c.reset(q, qd, gravity_Nm);
+  c.setPassive(kDead, q, qd);
+  c.setBraked(kDead);
+  c.setPassive(kDead, q, qd);
+  fw::ControlOutput out;
+  for (int k = 0; k < 200; ++k) c.step(in, out);
+  EXPECT_GT(std::abs(c.requiredVelocity_rad_s()[kWrist1]), 1e-3);
 }
 
 }  // namespace

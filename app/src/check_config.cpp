@@ -539,7 +539,9 @@ int runCheckConfig(const std::string& path, std::FILE* out, std::FILE* err) {
       p.document("scenario file " + c.scenario_path + " (as the run uses it)");
       printScenario(p, c.scenario);
       printModels(p, c.scenario);
-      for (const std::string& w : checkTdeMargin(c.scenario).warnings) std::fprintf(err, "%s\n", w.c_str());
+      const TdeMarginCheck check = checkTdeMargin(c.scenario);
+      for (const std::string& w : check.warnings) std::fprintf(err, "%s\n", w.c_str());
+      for (const std::string& n : check.notes) std::fprintf(err, "%s\n", n.c_str());
     } else if (fileKind(root) == FileKind::kFamily) {
       const RobustnessFamily f = loadFamily(path);
       p.comment("tdvdc check-config: " + path + ": a valid robustness family (docs/scenario_format.md), resolved");
@@ -549,7 +551,9 @@ int runCheckConfig(const std::string& path, std::FILE* out, std::FILE* err) {
       p.comment("tdvdc check-config: " + path + ": a valid scenario (docs/scenario_format.md), resolved with its defaults");
       printScenario(p, s);
       printModels(p, s);
-      for (const std::string& w : checkTdeMargin(s).warnings) std::fprintf(err, "%s\n", w.c_str());
+      const TdeMarginCheck check = checkTdeMargin(s);
+      for (const std::string& w : check.warnings) std::fprintf(err, "%s\n", w.c_str());
+      for (const std::string& n : check.notes) std::fprintf(err, "%s\n", n.c_str());
     }
     std::fflush(out);
     return 0;

@@ -1,8 +1,11 @@
 #include "tde_margin_check.hpp"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "firmware_loop.hpp"
+#include "tdvdc/firmware/dynamics.hpp"
+#include "tdvdc/firmware/tdvdc.hpp"
 
 namespace tdvdc::app {
 
@@ -12,7 +15,32 @@ TdeMarginCheck checkTdeMargin(const config::Scenario& s) {
   c.applies = true;
   const double gamma = s.firmware.controllers.td_vdc->gamma;
   const fw::ControlModel model(s.firmware.nominal_model, 1.0);
-  const std::vector<fw::JointVec> poses = fw::pathPoses(scenarioTask(s, model), s.experiment.duration_s, 0.05);
+  const fw::CartesianTask task = scenarioTask(s, model);
+  {
+    // The joint-side gain rule, as fw::FirmwareAssembly applies it.
+    fw::JointMat mass_kgm2;
+    fw::massMatrix(model.chain(), task.startJoints(), mass_kgm2);
+    const fw::JointVec cap = fw::kjCapRule_Nms_per_rad(mass_kgm2, s.firmware.period_s);
+    const double kj = s.firmware.controllers.td_vdc->kj_Nms_per_rad;
+    std::string capped;
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      c.joint_gains_Nms_per_rad[j] = std::min(kj, cap[j]);
+      if (cap[j] < kj) {
+        char one[80];
+        std::snprintf(one, sizeof one, "%sjoint %d to %.3g", capped.empty() ? "" : ", ", j + 1, cap[j]);
+        capped += one;
+      }
+    }
+    if (!capped.empty()) {
+      char line[400];
+      std::snprintf(line, sizeof line,
+                    "note: %s: controllers.td_vdc.kj_Nms_per_rad = %.4g is capped at %s N m s/rad (%.2g J_j / period_s, "
+                    "docs/controller.md \"The joint-side gain\")",
+                    s.source_path.c_str(), kj, capped.c_str(), fw::kJointLoopGainMax);
+      c.notes.emplace_back(line);
+    }
+  }
+  const std::vector<fw::JointVec> poses = fw::pathPoses(task, s.experiment.duration_s, 0.05);
   fw::InertiaErrorBox box;
   box.link_mass_rel = box.com_rel = box.rotor_inertia_rel = kMarginBoxRel;
   c.box = fw::tdeMarginInBox(s.firmware.nominal_model, gamma, poses, box, 24, 1);

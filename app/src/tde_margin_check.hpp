@@ -1,4 +1,4 @@
-// The set-up check of TD-VDC's gamma against the TDE condition (docs/controller.md "Stability
+// The set-up checks of TD-VDC: its gamma against the TDE condition (docs/controller.md "Stability
 // margin"): the margin of fw::tdeMarginInBox for the configured nominal model at its path's poses,
 // and, in simulation, fw::tdeMarginAgainst the plant. Warnings, not refusals: the condition is
 // sufficient, not necessary (docs/derivations.md §6).
@@ -21,9 +21,14 @@ struct TdeMarginCheck {
   fw::TdeMargin box;     // against the +-25 % box around the nominal
   fw::TdeMargin plant;   // against the simulated plant
   std::vector<std::string> warnings;  // one per margin below 0, naming gamma and the limit
+  // The joint-side gain each joint gets (kj capped per joint by fw::kjCapRule_Nms_per_rad at the
+  // path's start, as the assembly does), and a note naming the joints where the cap binds.
+  fw::JointVec joint_gains_Nms_per_rad = fw::JointVec::Zero();
+  std::vector<std::string> notes;
 };
 
 // Poses every 0.05 s along the path, 8 corner arms and 24 random ones (seed 1): about 0.3 s.
+// Also resolves TD-VDC's joint-side gains (notes).
 TdeMarginCheck checkTdeMargin(const config::Scenario& s);
 
 }  // namespace tdvdc::app

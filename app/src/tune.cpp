@@ -113,7 +113,7 @@ std::vector<TuneCandidate> tuneGrid(const std::string& name) {
   if (name == "td_vdc") {
     for (double g : {0.5, 1.0, 1.5, 1.9}) {
       for (double kv : {10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 640.0}) {
-        for (double kj : {0.0, 0.2, 0.5, 1.0, 2.0}) {
+        for (double kj : {0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0}) {
           add("{gamma: " + fmt(g) + ", kv_per_s: " + fmt(kv) + ", kj_Nms_per_rad: " + fmt(kj) + "}",
               [=](fw::ControllerGains& c) {
                 c.td_vdc->gamma = g;

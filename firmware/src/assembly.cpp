@@ -121,13 +121,13 @@ FirmwareAssembly::FirmwareAssembly(const FirmwareConfig& config, const TaskPath&
   path_ = makePath(path);
   config_.task.period_s = T;
   task_ = std::make_unique<CartesianTask>(*model_, path_, path.flange_orientation_W, path.ik_branch_guess_rad, config_.task);
+  // The inertia of the set-up rules (the Kalman jerk, TD-VDC's joint-side gain cap): the nominal
+  // model's at the path's start (docs/controller.md).
+  JointMat mass_kgm2;
+  massMatrix(model_->chain(), task_->startJoints(), mass_kgm2);
   JointVec jerk_rad_s3 = JointVec::Ones();
-  if (config_.estimator.kind == EstimatorKind::kKalman) {
-    // The jerk rule's inertia: the nominal model's at the path's start (docs/controller.md).
-    JointMat mass_kgm2;
-    massMatrix(model_->chain(), task_->startJoints(), mass_kgm2);
-    jerk_rad_s3 = kalmanJerkScale_rad_s3(mass_kgm2, config_.nominal_model);
-  }
+  if (config_.estimator.kind == EstimatorKind::kKalman) jerk_rad_s3 = kalmanJerkScale_rad_s3(mass_kgm2, config_.nominal_model);
+  if (config_.controllers.td_vdc) config_.controllers.td_vdc->kj_cap_Nms_per_rad = kjCapRule_Nms_per_rad(mass_kgm2, T);
   if (config_.controllers.td_vdc && config_.controllers.td_vdc->tde_filter_auto) {
     config_.controllers.td_vdc->tde_filter_hz = tdeFilterRule_hz(config_.estimator, T, jerk_rad_s3);
     config_.controllers.td_vdc->tde_filter_auto = false;  // resolved

@@ -61,10 +61,12 @@ void BaselineBase::reset(const JointVec& /*q_rad*/, const JointVec& /*qd_rad_s*/
   // These laws are static maps of the current sample: there is no history to re-seed. Like
   // TdVdcController::reset, a reset starts fully actuated; the caller re-applies setPassive.
   passive_ = kNoJoints;
+  braked_ = kNoJoints;
 }
 
 void BaselineBase::setPassive(JointMask passive, const JointVec& /*q_rad*/, const JointVec& /*qd_rad_s*/) noexcept {
   passive_ = static_cast<JointMask>(passive & kAllJoints);
+  braked_ = kNoJoints;
 }
 
 void BaselineBase::finish(const JointVec& tau_required_Nm, ControlOutput& out) const noexcept {
@@ -88,13 +90,23 @@ void BaselineBase::finish(const JointVec& tau_required_Nm, ControlOutput& out) c
 
 void BaselineBase::pflTorque(const JointVec& q_rad, const JointVec& qd_rad_s, const JointVec& v_rad_s2,
                              JointVec& tau_Nm) const noexcept {
-  const int n_passive = maskCount(passive_);
-  if (n_passive == 0) {
-    // tau = M^ v + h^ in one Newton-Euler pass.
-    inverseDynamics(*chain_, q_rad, qd_rad_s, v_rad_s2, tau_Nm);
+  // Passive entries of v are dropped (whatever reference the caller left there). A braked joint
+  // is at rest (qdd = 0, as an active joint told to hold): only the free ones are solved for.
+  const auto free = static_cast<JointMask>(passive_ & ~braked_);
+  JointVec qdd = v_rad_s2;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (inMask(passive_, j)) qdd[j] = 0.0;
+  }
+  const int n_free = maskCount(free);
+  if (n_free == 0) {
+    // tau = M^ qdd + h^ in one Newton-Euler pass.
+    inverseDynamics(*chain_, q_rad, qd_rad_s, qdd, tau_Nm);
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (inMask(passive_, j)) tau_Nm[j] = 0.0;
+    }
     return;
   }
-  if (n_passive == kNumJoints) {
+  if (n_free == kNumJoints) {
     tau_Nm.setZero();
     return;
   }
@@ -108,13 +120,9 @@ void BaselineBase::pflTorque(const JointVec& q_rad, const JointVec& qd_rad_s, co
   // of M qdd + h are M_AA v_A - M_AP M_PP^-1 (M_PA v_A + h_P) + h_A = M~ v_A + h~ exactly, while
   // the passive rows vanish. Only the |P| x |P| block has to be factorised.
   std::array<int, kNumJoints> P{};
-  JointVec qdd = v_rad_s2;
   int np = 0;
   for (int j = 0; j < kNumJoints; ++j) {
-    if (inMask(passive_, j)) {
-      P[static_cast<std::size_t>(np++)] = j;
-      qdd[j] = 0.0;  // also drops whatever reference the caller left at a passive joint
-    }
+    if (inMask(free, j)) P[static_cast<std::size_t>(np++)] = j;
   }
   JointVec b;
   b.noalias() = M * qdd;
@@ -131,7 +139,9 @@ void BaselineBase::pflTorque(const JointVec& q_rad, const JointVec& qd_rad_s, co
   for (int i = 0; i < np; ++i) qdd[P[static_cast<std::size_t>(i)]] = -qdd_p[i];
   tau_Nm.noalias() = M * qdd;
   tau_Nm += h;
-  for (int i = 0; i < np; ++i) tau_Nm[P[static_cast<std::size_t>(i)]] = 0.0;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (inMask(passive_, j)) tau_Nm[j] = 0.0;
+  }
 }
 
 void BaselineBase::addFrictionFeedForward(const JointVec& qd_r_rad_s, double eps_rad_s,

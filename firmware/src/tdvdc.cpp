@@ -30,12 +30,37 @@ using BoundedVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kNumJoints, 1>;
 
 }  // namespace
 
+JointVec kjCapRule_Nms_per_rad(const JointMat& mass_kgm2, double period_s) {
+  require(period_s > 0.0, "period_s", period_s, "a period > 0 s");
+  JointVec cap;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const double inertia = mass_kgm2(j, j);
+    if (!(inertia > 0.0) || !std::isfinite(inertia)) {
+      std::ostringstream os;
+    os << "td_vdc: the joint-side gain rule needs the nominal inertia M_jj > 0; joint " << j + 1 << " has " << inertia;
+    throw std::invalid_argument(os.str());
+    }
+    cap[j] = kJointLoopGainMax * inertia / period_s;
+  }
+  return cap;
+}
+
 void validate(const TdVdcParams& p) {
   require(p.period_s > 0.0 && p.period_s <= 0.1, "period_s", p.period_s, "a period in (0, 0.1] s");
   require(p.lambda_per_s > 0.0, "lambda_per_s", p.lambda_per_s, "a gain > 0 1/s");
   require(p.gamma > 0.0 && p.gamma < 2.0, "gamma", p.gamma, "a scale in (0, 2) (the TDE condition)");
   require(p.kv_per_s >= 0.0, "kv_per_s", p.kv_per_s, "a gain >= 0 1/s");
   require(p.kj_Nms_per_rad >= 0.0, "kj_Nms_per_rad", p.kj_Nms_per_rad, "a gain >= 0 N m s/rad");
+  for (int j = 0; j < kNumJoints; ++j) {
+    const double cap = p.kj_cap_Nms_per_rad[j];
+    if (!(cap > 0.0)) {  // +inf (no bound) passes; NaN does not
+      std::ostringstream os;
+      os.precision(17);
+      os << "td_vdc parameter kj_cap_Nms_per_rad (joint " << j + 1 << ") = " << cap
+         << " is not allowed: expected a bound > 0 N m s/rad, or +inf (none)";
+      throw std::invalid_argument(os.str());
+    }
+  }
   require(p.friction_smoothing_rad_s > 0.0, "friction_smoothing_rad_s", p.friction_smoothing_rad_s,
           "a velocity > 0 rad/s");
   const double nyquist = 0.5 / p.period_s;
@@ -54,6 +79,7 @@ TdVdcController::TdVdcController(const ControlModel& model, const TdVdcParams& p
     const auto k = static_cast<std::size_t>(j);
     coulomb_Nm_[j] = params_.coulomb_compensation ? nominal.drives[k].coulomb_friction_Nm : 0.0;
     torque_max_Nm_[j] = nominal.limits[k].torque_max_Nm;
+    kj_Nms_per_rad_[j] = std::min(params_.kj_Nms_per_rad, params_.kj_cap_Nms_per_rad[j]);
   }
   alpha_tde_ = lowPassGain(params_.tde_filter_hz, params_.period_s);
   reset(JointVec::Zero(), JointVec::Zero(), JointVec::Zero());
@@ -63,6 +89,7 @@ void TdVdcController::reset(const JointVec& q_rad, const JointVec& qd_rad_s,
                             const JointVec& tau_applied_Nm) noexcept {
   (void)q_rad;
   passive_ = kNoJoints;
+  braked_ = kNoJoints;
   first_step_ = true;
   qd_last_ = qd_rad_s;
   qd_prev_ = qd_rad_s;
@@ -85,6 +112,7 @@ void TdVdcController::setPassive(JointMask passive, const JointVec& q_rad, const
     }
   }
   passive_ = passive;
+  braked_ = kNoJoints;
 }
 
 void TdVdcController::setAppliedTorque(const JointVec& tau_applied_Nm) noexcept { tau_applied_prev_ = tau_applied_Nm; }
@@ -172,7 +200,7 @@ void TdVdcController::requiredTorques(const JointVec& q, const JointVec& qd, con
   linkPass(q, qd, qdr, qddr, nullptr, tau_Nm, nullptr);
   for (int j = 0; j < kNumJoints; ++j) {
     const double imbar = scaled_->link[static_cast<std::size_t>(j)].rotor_inertia_kgm2;
-    tau_Nm[j] += imbar * qddr[j] + params_.kj_Nms_per_rad * (qdr[j] - qd[j]);
+    tau_Nm[j] += imbar * qddr[j] + kj_Nms_per_rad_[j] * (qdr[j] - qd[j]);
     if (!inMask(passive_, j)) tau_Nm[j] += coulomb_Nm_[j] * coulomb(qdr[j]);
   }
 }
@@ -241,7 +269,13 @@ void TdVdcController::step(const ControlInput& in, ControlOutput& out) noexcept 
   JointVec qdr = in.ref.qd_rad_s + params_.lambda_per_s * (in.ref.q_rad - q);
   JointVec qddr = in.ref.qdd_rad_s2 + params_.lambda_per_s * (in.ref.qd_rad_s - qd);
   for (int j = 0; j < kNumJoints; ++j) {
-    if (inMask(passive_, j)) {
+    if (inMask(braked_, j)) {
+      // Held by its brake: the link moves as measured (at rest once the brake bites), and the
+      // links beyond it are driven from that motion, not from a free swing Theorem 1 would solve.
+      qdr[j] = qd[j];
+      qddr[j] = qdd_hat_[j];
+      qdr_passive_[j] = qd[j];
+    } else if (inMask(passive_, j)) {
       qdr[j] = qdr_passive_[j];
       qddr[j] = 0.0;  // provisional: solved below (Theorem 1)
     }
@@ -254,7 +288,7 @@ void TdVdcController::step(const ControlInput& in, ControlOutput& out) noexcept 
   for (int j = 0; j < kNumJoints; ++j) {
     const bool active = !inMask(passive_, j);
     const double imbar = scaled_->link[static_cast<std::size_t>(j)].rotor_inertia_kgm2;
-    const double tau_joint = imbar * qddr[j] + params_.kj_Nms_per_rad * (qdr[j] - qd[j]) +
+    const double tau_joint = imbar * qddr[j] + kj_Nms_per_rad_[j] * (qdr[j] - qd[j]) +
                              (active ? coulomb_Nm_[j] * coulomb(qdr[j]) : 0.0);
     // The TDE memory: what the arm received minus the part of it our model explains.
     const double known = tau_meas_link[j] + imbar * qdd_hat_[j] +
@@ -270,14 +304,15 @@ void TdVdcController::step(const ControlInput& in, ControlOutput& out) noexcept 
   tau += H_hat_;
 
   double residual = 0.0;
-  if (passive_ != kNoJoints) {
-    // Theorem 1: choose qddr_P so that the required torque at every passive joint is zero.
+  const auto free = static_cast<JointMask>(passive_ & ~braked_);
+  if (free != kNoJoints) {
+    // Theorem 1: choose qddr_P so that the required torque at every free passive joint is zero.
     // d tau / d qddr_p is column p of Mbar(q) + Imbar (the composite inertia of links p..6
     // about the axes): only the passive columns are needed.
     int idx[kNumJoints];
     int n = 0;
     for (int j = 0; j < kNumJoints; ++j) {
-      if (inMask(passive_, j)) idx[n++] = j;
+      if (inMask(free, j)) idx[n++] = j;
     }
     JointVec cols[kNumJoints];
     for (int a = 0; a < n; ++a) inertiaColumn(q, idx[a], cols[a]);

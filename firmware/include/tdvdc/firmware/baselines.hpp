@@ -66,6 +66,7 @@ class BaselineBase : public Controller {
   void reset(const JointVec& q_rad, const JointVec& qd_rad_s, const JointVec& tau_applied_Nm) noexcept override;
   void setPassive(JointMask passive, const JointVec& q_rad, const JointVec& qd_rad_s) noexcept override;
   [[nodiscard]] JointMask passive() const noexcept override { return passive_; }
+  void setBraked(JointMask braked) noexcept override { braked_ = static_cast<JointMask>(braked & passive_); }
 
  protected:
   // `model` is shared and must outlive the controller.
@@ -85,6 +86,7 @@ class BaselineBase : public Controller {
   JointVec torque_max_Nm_ = JointVec::Zero();
   JointVec coulomb_Nm_ = JointVec::Zero();
   JointMask passive_ = kNoJoints;
+  JointMask braked_ = kNoJoints;  // passive joints held by their brakes: qdd = 0, not solved
 };
 
 }  // namespace detail

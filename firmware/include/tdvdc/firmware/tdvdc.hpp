@@ -25,6 +25,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 
 #include "tdvdc/firmware/chain.hpp"
 #include "tdvdc/firmware/control_model.hpp"
@@ -37,7 +38,11 @@ struct TdVdcParams {
   double lambda_per_s = 20.0;   // required-velocity gain L (same as the baselines' surface slope)
   double gamma = 1.0;           // Mbar_i = gamma M_i(nominal), in (0, 2)
   double kv_per_s = 40.0;       // K_i = kv Mbar_i
-  double kj_Nms_per_rad = 0.0;  // joint-side velocity gain
+  double kj_Nms_per_rad = 0.0;  // joint-side velocity gain (each joint's at most its cap below)
+  // Per joint, the bound on kj from the joint-side loop's stability (kjCapRule_Nms_per_rad, set
+  // by the assembly from the nominal inertia and the period; docs/controller.md "The joint-side
+  // gain"); +inf: no bound. Joint j is driven with min(kj_Nms_per_rad, kj_cap_Nms_per_rad[j]).
+  JointVec kj_cap_Nms_per_rad = JointVec::Constant(std::numeric_limits<double>::infinity());
   bool coulomb_compensation = true;        // the paper's xi_c sign(qdr) term of (8)
   double friction_smoothing_rad_s = 1e-3;  // sign(x) ~ tanh(x / eps)
   double tde_filter_hz = 0.0;       // first-order low-pass on H_hat; 0 = off
@@ -57,6 +62,15 @@ inline constexpr double kTdeFilterFraction = 0.75;
 // ... and at most this fraction of the loop rate, cut-off × period (the TDE's loop delay).
 inline constexpr double kTdeFilterPeriodFraction = 0.03;
 
+// The joint-side gain rule (docs/controller.md "The joint-side gain"): k_j (qdr - qd) alone is a
+// velocity loop on the joint's inertia J_j with a gain per period a = k_j T / J_j, closed through
+// one period and the drive's latency; it stays damped for a <= this bound (measured on the
+// robustness family; the loop with three periods of delay oscillates from a = 0.445).
+inline constexpr double kJointLoopGainMax = 0.3;
+// kJointLoopGainMax J_j / T per joint, J_j = mass_kgm2(j, j) (the nominal M(q) + I_m at the path's
+// start). Throws std::invalid_argument for a period <= 0 or a diagonal entry <= 0.
+JointVec kjCapRule_Nms_per_rad(const JointMat& mass_kgm2, double period_s);
+
 // Throws std::invalid_argument naming the parameter, its value and the allowed range.
 void validate(const TdVdcParams& params);
 
@@ -71,6 +85,7 @@ class TdVdcController : public Controller {
   void reset(const JointVec& q_rad, const JointVec& qd_rad_s, const JointVec& tau_applied_Nm) noexcept override;
   void setPassive(JointMask passive, const JointVec& q_rad, const JointVec& qd_rad_s) noexcept override;
   [[nodiscard]] JointMask passive() const noexcept override { return passive_; }
+  void setBraked(JointMask braked) noexcept override { braked_ = static_cast<JointMask>(braked & passive_); }
   void step(const ControlInput& in, ControlOutput& out) noexcept override;
 
   [[nodiscard]] const TdVdcParams& params() const noexcept { return params_; }
@@ -81,6 +96,8 @@ class TdVdcController : public Controller {
   // Diagnostics of the last step (data for the fault monitor and logs).
   [[nodiscard]] const JointVec& requiredVelocity_rad_s() const noexcept { return qdr_prev_; }
   [[nodiscard]] const JointVec& accelerationEstimate_rad_s2() const noexcept { return qdd_hat_; }
+  // The joint-side gain each joint is driven with: min(kj_Nms_per_rad, kj_cap_Nms_per_rad[j]).
+  [[nodiscard]] const JointVec& jointGains_Nms_per_rad() const noexcept { return kj_Nms_per_rad_; }
 
   // Required joint torques (link side + joint side, without the TDE term) for the given motion:
   // the map qddr -> tau is affine with slope Mbar(q) + Imbar. Exposed for the Theorem-1 tests.
@@ -106,10 +123,12 @@ class TdVdcController : public Controller {
   const Chain* scaled_;  // the model's gamma-scaled chain (Mbar_i, Imbar)
   JointVec coulomb_Nm_;
   JointVec torque_max_Nm_;
+  JointVec kj_Nms_per_rad_;  // per joint, capped
   double alpha_tde_ = 1.0;  // first-order filter gain (1 = no filtering)
 
   // History (preallocated, re-seeded by reset / setPassive).
   JointMask passive_ = kNoJoints;
+  JointMask braked_ = kNoJoints;  // passive joints held by their brakes: at rest, not solved
   bool first_step_ = true;
   JointVec qd_last_ = JointVec::Zero();  // the measured velocity of the last step
   JointVec qd_prev_ = JointVec::Zero();
