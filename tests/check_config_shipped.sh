@@ -32,8 +32,8 @@ for f in "${files[@]}"; do
     fail "$f: exit $rc (want 0): $(cat "$err")"
     continue
   fi
-  # Allowed on stderr: bus-budget warnings and the TDE margin check's (docs/controller.md).
-  if grep -v -e ': warning: bus interface ' -e ': controllers.td_vdc.gamma = .* TDE ' "$err" | grep -q .; then
+  # Allowed on stderr: bus-budget warnings, the TDE margin check's and the joint-side gain cap's notes (docs/controller.md).
+  if grep -v -e ': warning: bus interface ' -e ': controllers.td_vdc.gamma = .* TDE ' -e ': controllers.td_vdc.kj_Nms_per_rad = .* is capped at ' "$err" | grep -q .; then
     fail "$f: unexpected stderr: $(cat "$err")"
   fi
   head -1 "$out" | grep -q "^# tdvdc check-config: $f: a valid" || fail "$f: first line: $(head -1 "$out")"

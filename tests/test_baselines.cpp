@@ -218,13 +218,26 @@ TEST(Baselines, FrictionFeedForwardIsNominalCoulombOfTheRequiredVelocity) {
 
 // ---- (b) passive joints: tau_P = 0 and, on the exact model, qdd_A = v_A --------------------------
 
+// The two collocated-PFL laws (no friction feed-forward) on the exact model, and the active
+// accelerations each commands for an input.
+struct PflLaws {
+  fw::RobotModel m = test::paperModel();
+  ExactPlant plant{m};
+  fw::SmcPflcParams sp = smcNoFriction();
+  fw::ComputedTorqueParams cp = ctcNoFriction();
+  test::SmcPflc smc{m, sp};
+  test::Ctc ctc{m, cp};
+  std::array<std::pair<fw::Controller*, fw::JointVec>, 2> cases(const fw::ControlInput& in) {
+    return {std::pair<fw::Controller*, fw::JointVec>{&smc, smcV(sp, in)},
+            std::pair<fw::Controller*, fw::JointVec>{&ctc, ctcV(cp, in)}};
+  }
+};
+
 TEST(Baselines, CollocatedPflGivesCommandedActiveAccelerationsForAnyPassiveSet) {
-  const fw::RobotModel m = test::paperModel();
-  const ExactPlant plant(m);
-  const fw::SmcPflcParams sp = smcNoFriction();
-  const fw::ComputedTorqueParams cp = ctcNoFriction();
-  test::SmcPflc smc(m, sp);
-  test::Ctc ctc(m, cp);
+  PflLaws laws;
+  const ExactPlant& plant = laws.plant;
+  test::SmcPflc& smc = laws.smc;
+  test::Ctc& ctc = laws.ctc;
   const std::vector<fw::JointMask> sets = {kJoint5,         maskOf({1}),       maskOf({6}),
                                            maskOf({2, 5}),  maskOf({1, 3, 6}), maskOf({2, 3, 4, 5, 6}),
                                            maskOf({4, 5, 6})};
@@ -237,10 +250,7 @@ TEST(Baselines, CollocatedPflGivesCommandedActiveAccelerationsForAnyPassiveSet) 
     ASSERT_EQ(ctc.passive(), P);
     for (int k = 0; k < 50; ++k) {
       const fw::ControlInput in = randomInput(rng);
-      const std::array<std::pair<fw::Controller*, fw::JointVec>, 2> cases = {
-          std::pair<fw::Controller*, fw::JointVec>{&smc, smcV(sp, in)},
-          std::pair<fw::Controller*, fw::JointVec>{&ctc, ctcV(cp, in)}};
-      for (const auto& [c, v] : cases) {
+      for (const auto& [c, v] : laws.cases(in)) {
         fw::ControlOutput out;
         c->step(in, out);
         ASSERT_EQ(out.saturated, fw::kNoJoints) << c->name();
@@ -265,12 +275,8 @@ TEST(Baselines, CollocatedPflWithBrakedJointsGivesTheCommandedAccelerationsOfThe
   // A safe stop brakes the joints it cannot drive: the arm is then the chain with those joints
   // locked (qdd_B = 0, the brake supplying whatever holds them). On that arm, the active joints
   // get v_A exactly; had the law solved the braked joints as free (plain PFL), they would not.
-  const fw::RobotModel m = test::paperModel();
-  const ExactPlant plant(m);
-  const fw::SmcPflcParams sp = smcNoFriction();
-  const fw::ComputedTorqueParams cp = ctcNoFriction();
-  test::SmcPflc smc(m, sp);
-  test::Ctc ctc(m, cp);
+  PflLaws laws;
+  const ExactPlant& plant = laws.plant;
   // (passive, braked) pairs: one braked wrist, a braked and a free joint, all passive braked.
   const std::vector<std::pair<fw::JointMask, fw::JointMask>> sets = {
       {maskOf({4}), maskOf({4})}, {maskOf({4, 5}), maskOf({4})}, {maskOf({2, 5, 6}), maskOf({5, 6})},
@@ -301,10 +307,7 @@ TEST(Baselines, CollocatedPflWithBrakedJointsGivesTheCommandedAccelerationsOfThe
   for (const auto& [P, B] : sets) {
     for (int k = 0; k < 30; ++k) {
       const fw::ControlInput in = randomInput(rng);
-      const std::array<std::pair<fw::Controller*, fw::JointVec>, 2> cases = {
-          std::pair<fw::Controller*, fw::JointVec>{&smc, smcV(sp, in)},
-          std::pair<fw::Controller*, fw::JointVec>{&ctc, ctcV(cp, in)}};
-      for (const auto& [c, v] : cases) {
+      for (const auto& [c, v] : laws.cases(in)) {
         for (bool braked : {true, false}) {
           c->setPassive(P, in.q_rad, in.qd_rad_s);
           if (braked) c->setBraked(B);

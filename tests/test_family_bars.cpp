@@ -39,8 +39,9 @@ TEST(FamilyBars, TheShippedGainsOnTheRobustnessFamily) {
   const json& members = doc.at("members");
   ASSERT_GE(members.size(), 50u);
 
-  std::size_t finite = 0, within = 0, compared = 0, at_or_below = 0, over_issue_bar = 0;
+  std::size_t finite = 0, within = 0, compared = 0, at_or_below = 0;
   double worst_td = 0.0, worst_best_baseline = 0.0;
+  double worst_err_rad[3] = {0.0, 0.0, 0.0};  // 10, 5, 1 kHz
   for (const json& m : members) {
     const std::string name = m.at("name");
     const double T = m.at("period_s");
@@ -48,18 +49,13 @@ TEST(FamilyBars, TheShippedGainsOnTheRobustnessFamily) {
     const bool ok = td.at("finite");
     finite += ok ? 1 : 0;
     within += td.at("within_torque_limits").get<bool>() ? 1 : 0;
-    // Bar 2: max active-joint error after t_c, 2e-3 rad at 10 and 5 kHz, 4e-3 at 1 kHz. NOT MET
-    // at 1 kHz: three members with a dead joint 4 (the safe stop; its ramp is inside the window)
-    // reach 4.0-4.8 mrad (docs/results.md). Held here at 5e-3 so that it cannot get worse
-    // unseen; issue 12 stays open on it.
-    const double bar_rad = T > 5e-4 ? 5e-3 : 2e-3;
+    // Bar 2: max active-joint error after t_c, 2e-3 rad at 10 and 5 kHz, 4e-3 at 1 kHz.
+    const double bar_rad = T > 5e-4 ? 4e-3 : 2e-3;
     const double err = number(td.at("max_active_err_after_tc_rad"));
     EXPECT_TRUE(ok) << name << " diverged at " << td.at("diverged_at_s");
     EXPECT_LE(err, bar_rad) << name;
-    if (!(err <= (T > 5e-4 ? 4e-3 : 2e-3))) {
-      ++over_issue_bar;
-      std::printf("over the issue's error bar: %s, %.3f mrad\n", name.c_str(), 1e3 * err);
-    }
+    double& worst_err = worst_err_rad[T > 5e-4 ? 2 : (T > 1.5e-4 ? 1 : 0)];
+    worst_err = std::max(worst_err, std::isnan(err) ? std::numeric_limits<double>::infinity() : err);
     // Bar 3: post-fault Cartesian RMSe against the best baseline's, where either tracks after
     // the fault (a member the feasibility check stops has none for anyone).
     const double pf = number(td.at("post_fault_cart_rmse_m"));
@@ -77,7 +73,9 @@ TEST(FamilyBars, TheShippedGainsOnTheRobustnessFamily) {
     if (std::isnan(pf)) worst_td = std::numeric_limits<double>::infinity();
   }
   const double n = static_cast<double>(members.size());
-  std::printf("family bars: %zu members over the issue's max-error bar\n", over_issue_bar);
+  std::printf("family bars: TD-VDC's max active-joint error after t_c, worst member at 10 / 5 / 1 kHz: %.3f / %.3f / %.3f "
+              "mrad (bars 2 / 2 / 4)\n",
+              1e3 * worst_err_rad[0], 1e3 * worst_err_rad[1], 1e3 * worst_err_rad[2]);
   std::printf("family bars: TD-VDC finite in %zu of %zu, within the torque limits in %zu (%.1f %%); post-fault RMSe at or "
               "below the best baseline's in %zu of %zu (%.1f %%); worst %.4f mm against the best baseline's worst %.4f mm\n",
               finite, members.size(), within, 100.0 * static_cast<double>(within) / n, at_or_below, compared,

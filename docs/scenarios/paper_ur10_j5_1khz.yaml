@@ -48,7 +48,7 @@ controllers:
   # Gains: the best of `build/bin/tdvdc tune --family docs/scenarios/robustness_family.yaml --controller NAME
   # --member-list <the family's 21 1 kHz members>` for each controller (docs/tuning.md "Shipped gains
   # from the family mode").
-  td_vdc: {gamma: 1.9, kv_per_s: 40, kj_Nms_per_rad: 0.5, coulomb_compensation: true,
+  td_vdc: {gamma: 1.9, kv_per_s: 10, kj_Nms_per_rad: 4, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, tde_filter_hz: auto}
   smc_pflc: {k_per_s: 320, eta_rad_s2: 200, phi_rad_s: 0.002, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}

@@ -50,7 +50,7 @@ controllers:
   # Gains: the best of `build/bin/tdvdc tune --family docs/scenarios/robustness_family.yaml --controller NAME
   # --member-list <the first 16 of the family's 10/5 kHz members>` for each controller (docs/tuning.md
   # "Shipped gains from the family mode").
-  td_vdc: {gamma: 0.5, kv_per_s: 160, kj_Nms_per_rad: 2, coulomb_compensation: true,
+  td_vdc: {gamma: 0.5, kv_per_s: 160, kj_Nms_per_rad: 16, coulomb_compensation: true,
            friction_smoothing_rad_s: 1.0e-3, tde_filter_hz: auto}
   smc_pflc: {k_per_s: 640, eta_rad_s2: 50, phi_rad_s: 0.2, friction_compensation: true,
              friction_smoothing_rad_s: 1.0e-3}
