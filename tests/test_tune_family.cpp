@@ -166,10 +166,11 @@ TEST(TuneFamily, BadFractionsAreRefusedWithTheKeyTheValueAndTheRange) {
   EXPECT_NO_THROW(app::checkFamilyRanking(0.5, 1e-3));
 }
 
-// Two members of 0.5 s drawn from the shipped family (a 10 kHz one and a 1 kHz one with a
-// two-cycle transport delay and a light payload), two TD-VDC candidates that differ in k_j only.
-// The stiff wrist gain k_j = 1 N m s/rad tracks the 10 kHz member better but drives the light
-// joint 6 unstable at 1 kHz with the delay; k_j = 0.2 must win.
+// Two members drawn from the shipped family as they are (a 10 kHz one, and a 1 kHz one with a
+// two-cycle transport delay, a light payload and dead wrists 2 then 1), and two TD-VDC candidates
+// that differ in k_v only. The stiff k_v = 640 1/s tracks the 10 kHz member better but is
+// unstable at 1 kHz with the delay; k_v = 160 1/s must win. (Before the joint-side gain cap the
+// pair was k_j 1 against 0.2, the 1 kHz last wrist's loop; the cap removed that instability.)
 TEST(TuneFamily, ACandidateBestOnOneMemberButWorstOnAnotherLoses) {
   const app::RobustnessFamily f = app::loadFamily(test::kDataDir + "/scenarios/robustness_family.yaml");
   const std::vector<app::FamilyMember> all = app::drawMembers(f);
@@ -181,32 +182,19 @@ TEST(TuneFamily, ACandidateBestOnOneMemberButWorstOnAnotherLoses) {
   ASSERT_EQ(members[0].scenario.firmware.period_s, 1e-4);
   ASSERT_EQ(members[1].scenario.firmware.period_s, 1e-3);
   ASSERT_EQ(members[1].scenario.plant.sim.transport_delay_cycles, 2);
-  for (app::FamilyMember& m : members) {
-    // The bases' filters before the Kalman estimator and the Ĥ cut-off rule (the low-pass chain,
-    // Ĥ at 150 / 50 Hz, the step start), where k_j = 1 made the 1 kHz joint 6 loop unstable.
-    fw::FirmwareConfig& fc = m.scenario.firmware;
-    fc.estimator.kind = fw::EstimatorKind::kLowPass;
-    fc.controllers.td_vdc->tde_filter_auto = false;
-    fc.controllers.td_vdc->tde_filter_hz = fc.period_s > 5e-4 ? 50.0 : 150.0;
-    fc.task.start_settle_time_s = 0.0;
-    m.scenario.experiment.duration_s = 0.5;
-    m.scenario.experiment.faults.resize(1);
-    m.scenario.experiment.faults[0].joint = 5;
-    m.scenario.experiment.faults[0].at_s = 0.4;
-  }
-  const auto gains = [](double kj) {
-    return app::TuneCandidate{"kj " + std::to_string(kj), [kj](fw::ControllerGains& g) {
-                                g.td_vdc->gamma = 1.9;
-                                g.td_vdc->kv_per_s = 20.0;
-                                g.td_vdc->kj_Nms_per_rad = kj;
+  const auto gains = [](double kv) {
+    return app::TuneCandidate{"kv " + std::to_string(kv), [kv](fw::ControllerGains& g) {
+                                g.td_vdc->gamma = 1.5;
+                                g.td_vdc->kv_per_s = kv;
+                                g.td_vdc->kj_Nms_per_rad = 4.0;
                               }};
   };
   app::TuneOptions o;
   o.jobs = 1;
-  const std::vector<app::FamilyCandidate> ranked = app::tuneOnFamily(members, "td_vdc", {gains(1.0), gains(0.2)}, o);
+  const std::vector<app::FamilyCandidate> ranked = app::tuneOnFamily(members, "td_vdc", {gains(640.0), gains(160.0)}, o);
   ASSERT_EQ(ranked.size(), 2u);
-  const app::FamilyCandidate& stiff = ranked[0].label == gains(1.0).label ? ranked[0] : ranked[1];
-  const app::FamilyCandidate& soft = ranked[0].label == gains(1.0).label ? ranked[1] : ranked[0];
+  const app::FamilyCandidate& stiff = ranked[0].label == gains(640.0).label ? ranked[0] : ranked[1];
+  const app::FamilyCandidate& soft = ranked[0].label == gains(640.0).label ? ranked[1] : ranked[0];
   // The premise: the stiff candidate is the better one on the 10 kHz member, and diverges on the
   // 1 kHz member, where the soft one stays finite.
   EXPECT_TRUE(app::betterFigures(stiff.members[0], soft.members[0]))
