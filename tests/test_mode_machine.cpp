@@ -506,13 +506,21 @@ TEST(ModeMachine, DrivesHoldUntilTheirBrakesHaveHadTimeToBite) {
     // Joint 2's encoder freezes: a stop; joint 2 braked at once, holding until its brake bites.
     // Moving at 1 rad/s when it stops: the ramp (1/6 s) outlasts the longest hand-over here.
     const JointVec qd = JointVec::Constant(1.0);
-    int held = 0;
+    int held = 0, passive_unbraked = 0;
     Step d = cycle(m, FaultCode::kEncoderFrozen, 1, true, qd);
     ASSERT_EQ(d.mode, Mode::kSafeStop);
     for (int k = 0; k < hold + 10 && d.mode == Mode::kSafeStop; ++k) {
       EXPECT_TRUE(fw::inMask(d.brake, 1));
       EXPECT_FALSE(fw::inMask(d.enable, 4)) << "the passive joint never holds";
       EXPECT_FALSE(fw::inMask(d.holding, 4));
+      // `braked`: the brake has had the hand-over time to bite (the end of the holding for joint
+      // 2; the same count for the passive joint 5, braked from the stop's first cycle).
+      EXPECT_EQ(d.braked & ~d.brake, fw::kNoJoints);
+      EXPECT_EQ(fw::inMask(d.braked, 1), !fw::inMask(d.holding, 1)) << k;
+      if (!fw::inMask(d.braked, 4)) {
+        EXPECT_EQ(passive_unbraked, k);
+        ++passive_unbraked;
+      }
       if (fw::inMask(d.enable, 1)) {
         EXPECT_TRUE(fw::inMask(d.holding, 1));
         EXPECT_EQ(held, k) << "held from the first cycle, without a gap";
@@ -522,6 +530,7 @@ TEST(ModeMachine, DrivesHoldUntilTheirBrakesHaveHadTimeToBite) {
     }
     EXPECT_EQ(d.mode, Mode::kSafeStop);
     EXPECT_EQ(held, hold) << "held exactly the hand-over time";
+    EXPECT_EQ(passive_unbraked, hold) << "the passive joint is taken as braked after the same time";
     // At rest the stop ends in the latch: every non-passive drive holds again for the hand-over.
     while (d.mode != Mode::kLatched) d = cycle(m);
     int latched_hold = 0;

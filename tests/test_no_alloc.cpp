@@ -47,6 +47,7 @@ long allocationsOfSteps(fw::Controller& ctl) {
   for (int k = 0; k < 10000; ++k) {
     if (k == 2500) ctl.setPassive(1u << 4, in.q_rad, in.qd_rad_s);
     if (k == 5000) ctl.setPassive((1u << 4) | (1u << 5), in.q_rad, in.qd_rad_s);
+    if (k == 6000) ctl.setBraked(1u << 4);  // a safe stop's brake on one of them
     if (k == 7500) ctl.setPassive(fw::kNoJoints, in.q_rad, in.qd_rad_s);
     in.qd_rad_s[0] = 1e-3 * k;
     ctl.step(in, out);

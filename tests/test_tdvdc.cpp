@@ -330,9 +330,11 @@ TEST(TdVdc, TheJointSideGainIsCappedPerJointByTheLoopGainRule) {
 TEST(TdVdc, ABrakedPassiveJointIsTakenAtRestNotSolvedAsAFreeSwing) {
   // A safe stop brakes the joints it cannot drive. Theorem 1 would solve such a joint's motion as
   // a free swing under gravity and integrate it into its required velocity, which then drives the
-  // links beyond it against a joint that is in fact held.
+  // links beyond it against a joint that is in fact held. Told of the brake, TD-VDC must drive the
+  // other joints exactly as if the braked joint were an active one held at rest: the same link
+  // recursion with q̇_r = q̈_r = 0 there (its own TDE memory only enters its own, unused, torque).
   // The TDE's memory says the wrist was receiving its gravity torque when it died (as in the cycle
-  // of the fault): Ĥ forgets it over its filter's time, and Theorem 1 meanwhile solves a fall.
+  // of the fault), so Theorem 1 has a fall to solve.
   const fw::RobotModel model = test::paperModel();
   fw::TdVdcParams p;
   p.gamma = 1.0;
@@ -348,23 +350,33 @@ TEST(TdVdc, ABrakedPassiveJointIsTakenAtRestNotSolvedAsAFreeSwing) {
   in.q_rad = q;
   in.qd_rad_s = qd;
   in.ref.q_rad = q;
-  double drift_free = 0.0, drift_braked = 0.0, braked_command = 0.0;
-  for (bool braked : {false, true}) {
-    test::TdVdc c(model, p);
-    c.reset(q, qd, gravity_Nm);
-    c.setPassive(kDead, q, qd);
-    if (braked) c.setBraked(kDead | (1u << 1));  // bits outside the passive set are ignored
-    fw::ControlOutput out;
-    for (int k = 0; k < 200; ++k) c.step(in, out);  // the arm held at rest for 20 ms
-    const double drift = std::abs(c.requiredVelocity_rad_s()[kWrist1]);
-    (braked ? drift_braked : drift_free) = drift;
-    if (braked) braked_command = std::abs(out.tau_Nm[kWrist1]);
+  in.ref.q_rad[1] += 0.01;  // something for the active joints to do
+  test::TdVdc held(model, p), braked(model, p), free(model, p);
+  for (test::TdVdc* c : {&held, &braked, &free}) c->reset(q, qd, gravity_Nm);
+  braked.setPassive(kDead, q, qd);
+  braked.setBraked(kDead | (1u << 1));  // bits outside the passive set (joint 2) are ignored
+  free.setPassive(kDead, q, qd);
+  double worst_braked = 0.0, worst_free = 0.0;
+  fw::ControlOutput oh, ob, of;
+  for (int k = 0; k < 200; ++k) {  // the arm at rest for 20 ms
+    held.step(in, oh);
+    braked.step(in, ob);
+    free.step(in, of);
+    held.setAppliedTorque(ob.tau_Nm);  // the torque the arm received: 0 at the dead joint
+    for (int j = 0; j < fw::kNumJoints; ++j) {
+      if (j == kWrist1) continue;
+      worst_braked = std::max(worst_braked, std::abs(ob.tau_Nm[j] - oh.tau_Nm[j]));
+      worst_free = std::max(worst_free, std::abs(of.tau_Nm[j] - oh.tau_Nm[j]));
+    }
+    ASSERT_EQ(ob.tau_Nm[kWrist1], 0.0);
   }
-  std::printf("wrist 1 dead at rest for 20 ms: its required velocity %.3g rad/s free (Theorem 1), %.3g braked\n",
-              drift_free, drift_braked);
-  EXPECT_GT(drift_free, 1e-3);  // Theorem 1's free swing (the premise: it would drift)
-  EXPECT_EQ(drift_braked, 0.0);  // the measured velocity
-  EXPECT_EQ(braked_command, 0.0);
+  std::printf("wrist 1 dead at rest for 20 ms: active torques against the held arm's, %.3g N m braked, %.3g N m "
+              "free (Theorem 1); the free joint's required velocity %.3g rad/s\n",
+              worst_braked, worst_free, free.requiredVelocity_rad_s()[kWrist1]);
+  EXPECT_LE(worst_braked, 1e-9);
+  EXPECT_GT(worst_free, 1e-3);  // the premise: the free swing drives the others differently
+  EXPECT_EQ(braked.requiredVelocity_rad_s()[kWrist1], 0.0);
+  EXPECT_GT(std::abs(free.requiredVelocity_rad_s()[kWrist1]), 1e-3);
   // setPassive clears the brake set: the next passive set starts free.
   test::TdVdc c(model, p);
   c.reset(q, qd, gravity_Nm);

@@ -32,12 +32,13 @@ TdeMarginCheck checkTdeMargin(const config::Scenario& s) {
       }
     }
     if (!capped.empty()) {
-      char line[400];
-      std::snprintf(line, sizeof line,
-                    "note: %s: controllers.td_vdc.kj_Nms_per_rad = %.4g is capped at %s N m s/rad (%.2g J_j / period_s, "
-                    "docs/controller.md \"The joint-side gain\")",
-                    s.source_path.c_str(), kj, capped.c_str(), fw::kJointLoopGainMax);
-      c.notes.emplace_back(line);
+      char gain[64];
+      std::snprintf(gain, sizeof gain, "%.4g", kj);
+      char rule[32];
+      std::snprintf(rule, sizeof rule, "%.2g", fw::kJointLoopGainMax);
+      c.notes.push_back("note: " + s.source_path + ": controllers.td_vdc.kj_Nms_per_rad = " + gain + " is capped at " +
+                        capped + " N m s/rad (" + rule +
+                        " J_j / period_s, docs/controller.md \"The joint-side gain\")");
     }
   }
   const std::vector<fw::JointVec> poses = fw::pathPoses(task, s.experiment.duration_s, 0.05);

@@ -278,9 +278,10 @@ void ControlCycle::decide(int n, double t_s, bool zero_dead_torque) noexcept {
     q_stop_ = q_;
     qd_stop_ = qd_;
   }
-  // A stop brakes the joints it cannot drive: they come to rest instead of swinging, and the
-  // controller must drive the links beyond them accordingly (re-applied: setPassive clears it).
-  if (stopping_) controller_.setBraked(static_cast<JointMask>(decision_.brake & passive_));
+  // A stop brakes the joints it cannot drive: once their brakes have bitten they are at rest
+  // instead of swinging, and the controller must drive the links beyond them accordingly
+  // (re-applied every cycle: setPassive clears it).
+  if (stopping_) controller_.setBraked(static_cast<JointMask>(decision_.braked & passive_));
 }
 
 void ControlCycle::holdUnobservable(CycleCommands& cmd) noexcept {

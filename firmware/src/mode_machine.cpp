@@ -297,7 +297,10 @@ ModeDecision ModeMachine::onCycle(const FaultEvent* events, int count, const Fea
   }
   braking_ = d.brake;
   for (int j = 0; j < kNumJoints; ++j) {
-    if (inMask(d.brake, j) && !inMask(passive_, j) && brake_cycles_[static_cast<std::size_t>(j)] < hold_cycles_) {
+    if (!inMask(d.brake, j)) continue;
+    if (brake_cycles_[static_cast<std::size_t>(j)] >= hold_cycles_) {
+      d.braked = static_cast<JointMask>(d.braked | bit(j));
+    } else if (!inMask(passive_, j)) {
       d.holding = static_cast<JointMask>(d.holding | bit(j));
     }
   }

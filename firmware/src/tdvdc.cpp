@@ -37,8 +37,8 @@ JointVec kjCapRule_Nms_per_rad(const JointMat& mass_kgm2, double period_s) {
     const double inertia = mass_kgm2(j, j);
     if (!(inertia > 0.0) || !std::isfinite(inertia)) {
       std::ostringstream os;
-    os << "td_vdc: the joint-side gain rule needs the nominal inertia M_jj > 0; joint " << j + 1 << " has " << inertia;
-    throw std::invalid_argument(os.str());
+      os << "td_vdc: the joint-side gain rule needs the nominal inertia M_jj > 0; joint " << j + 1 << " has " << inertia;
+      throw std::invalid_argument(os.str());
     }
     cap[j] = kJointLoopGainMax * inertia / period_s;
   }
@@ -270,11 +270,11 @@ void TdVdcController::step(const ControlInput& in, ControlOutput& out) noexcept 
   JointVec qddr = in.ref.qdd_rad_s2 + params_.lambda_per_s * (in.ref.qd_rad_s - qd);
   for (int j = 0; j < kNumJoints; ++j) {
     if (inMask(braked_, j)) {
-      // Held by its brake: the link moves as measured (at rest once the brake bites), and the
-      // links beyond it are driven from that motion, not from a free swing Theorem 1 would solve.
-      qdr[j] = qd[j];
-      qddr[j] = qdd_hat_[j];
-      qdr_passive_[j] = qd[j];
+      // Held at rest by its brake: the links beyond it are driven for that, not for the free
+      // swing Theorem 1 would solve (nor from the reading of a joint that may be unobservable).
+      qdr[j] = 0.0;
+      qddr[j] = 0.0;
+      qdr_passive_[j] = 0.0;
     } else if (inMask(passive_, j)) {
       qdr[j] = qdr_passive_[j];
       qddr[j] = 0.0;  // provisional: solved below (Theorem 1)

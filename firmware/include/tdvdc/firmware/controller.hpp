@@ -59,10 +59,11 @@ class Controller {
   // (the passive joints' required motion starts from their own), so the switch is bumpless.
   virtual void setPassive(JointMask passive, const JointVec& q_rad, const JointVec& qd_rad_s) noexcept = 0;
   [[nodiscard]] virtual JointMask passive() const noexcept = 0;
-  // From this step on, the passive joints in `braked` are held by their brakes (a safe stop
-  // brakes every joint it cannot drive, docs/modes.md "Brakes"): they do not swing freely, so a
-  // law that models the passive joints' free motion (Theorem 1, collocated PFL) must take them
-  // as at rest instead. Bits outside passive() are ignored; setPassive() and reset() clear it.
+  // From this step on, the passive joints in `braked` are held at rest by their brakes (a safe
+  // stop brakes every joint it cannot drive, and says so once they have had brake_hold_s to
+  // bite, docs/modes.md "Brakes"): a law that models the passive joints' free motion (Theorem 1,
+  // collocated PFL) must take them as at rest instead. Bits outside passive() are ignored;
+  // setPassive() and reset() clear it.
   virtual void setBraked(JointMask braked) noexcept = 0;
   virtual void step(const ControlInput& in, ControlOutput& out) noexcept = 0;
 

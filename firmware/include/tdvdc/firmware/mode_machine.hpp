@@ -125,6 +125,9 @@ struct ModeDecision {
   // Joints braking AND still enabled to hold until their brake bites (brake_hold_s after it was
   // requested); a subset of both enable and brake. Passive joints (no working actuator) never hold.
   JointMask holding = kNoJoints;
+  // Joints whose brake has been requested for brake_hold_s (the time it is specified to bite
+  // within): held at rest by it. A subset of brake.
+  JointMask braked = kNoJoints;
   bool safe_stop_started = false;  // the stop begins this cycle: capture q, qd for the ramp
   FaultCode cause = FaultCode::kNone;  // the code that caused the last transition (kNone: reset)
 };
