@@ -55,13 +55,11 @@ set(TDVDC_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/docs)
 
 add_subdirectory(firmware)
 add_subdirectory(hal)
-if(TDVDC_TARGET_ONLY)
-  # Of app/ only what the target's targets link (tdvdc_config) is built.
-  add_subdirectory(app EXCLUDE_FROM_ALL)
-else()
+if(NOT TDVDC_TARGET_ONLY)
   add_subdirectory(sim_hal)
-  add_subdirectory(app)
 endif()
+# Target-only: of app/ the firmware's configuration and the device program (tdvdcd) only.
+add_subdirectory(app)
 
 if(TDVDC_BUILD_TESTS)
   enable_testing()
@@ -77,13 +75,16 @@ foreach(_dep IN LISTS _fw_deps)
                         "standard library only (see docs/architecture.md)")
   endif()
 endforeach()
-# The firmware's configuration loads without the simulator (issue: a controller box has no MuJoCo).
-get_target_property(_cfg_deps tdvdc_config LINK_LIBRARIES)
-foreach(_dep IN LISTS _cfg_deps)
-  if(_dep MATCHES "sim_hal|mujoco|MuJoCo")
-    message(FATAL_ERROR "tdvdc_config links '${_dep}': the firmware's configuration must load without the "
-                        "simulator (see docs/architecture.md)")
-  endif()
+# The device program and its configuration link no simulator (a controller box has no MuJoCo): the
+# configure fails the moment tdvdcd, its loop library or the configuration gains sim_hal or MuJoCo.
+foreach(_target IN ITEMS tdvdc_config tdvdc_device tdvdcd)
+  get_target_property(_deps ${_target} LINK_LIBRARIES)
+  foreach(_dep IN LISTS _deps)
+    if(_dep MATCHES "sim_hal|mujoco|MuJoCo|tdvdc_app|tdvdc_sim_config")
+      message(FATAL_ERROR "${_target} links '${_dep}': the device program and its configuration must build "
+                          "without the simulator and the host's studies (see docs/architecture.md)")
+    endif()
+  endforeach()
 endforeach()
 get_target_property(_fw_inc firmware INCLUDE_DIRECTORIES)
 foreach(_dir IN LISTS _fw_inc)

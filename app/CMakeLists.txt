@@ -1,35 +1,53 @@
-# Set-up side: configuration files (yaml-cpp) and the tdvdc programs.
-# tdvdc_config: model files and the firmware's configuration; no simulator (a controller box loads
-# its configuration without MuJoCo; the top-level CMakeLists.txt checks it).
+# app/: what is built on the libraries below it. config/ (tdvdc_config: model, firmware and device
+# files) and device/ (the device program tdvdcd and its loop) link no simulator and are built for
+# the box too; src/ is the host's (tdvdc, tdvdc-bench, the studies), built on the simulated drives.
+# docs/architecture.md "Layers" has the rule; the top-level CMakeLists.txt checks it.
 add_library(tdvdc_config
   config/yaml_checked.cpp
   config/model_file.cpp
   config/firmware_file.cpp
+  config/device_file.cpp
 )
 target_include_directories(tdvdc_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tdvdc_config PUBLIC firmware yaml-cpp PRIVATE tdvdc_warnings)
+target_link_libraries(tdvdc_config PUBLIC firmware hal yaml-cpp PRIVATE tdvdc_warnings)
 
+# The programs' command lines (app/device/cli.hpp, docs/cli.md): CLI11, header-only (Debian
+# libcli11-dev, architecture all: the cross build uses the same headers).
+find_package(CLI11 2.1 CONFIG REQUIRED)
+
+# The device program, tdvdcd, and the device loop both programs run (tdvdc run on the host).
+add_library(tdvdc_device
+  device/device_loop.cpp device/rt_cycle.cpp device/rt_run.cpp device/telemetry_log.cpp
+  device/flight_recorder_writer.cpp device/cpu_dma_latency.cpp device/config_print.cpp device/cli.cpp
+)
+target_include_directories(tdvdc_device PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/device)
+target_link_libraries(tdvdc_device PUBLIC tdvdc_config hal firmware Threads::Threads CLI11::CLI11 PRIVATE tdvdc_warnings)
+add_executable(tdvdcd device/tdvdcd.cpp)
+target_link_libraries(tdvdcd PRIVATE tdvdc_device tdvdc_warnings)
+install(TARGETS tdvdcd RUNTIME DESTINATION bin COMPONENT device)
+
+if(TDVDC_TARGET_ONLY)
+  set(TDVDC_HOST_PROGRAMS OFF)
+else()
+  set(TDVDC_HOST_PROGRAMS ON)
+endif()
+
+if(TDVDC_HOST_PROGRAMS)
 # tdvdc_sim_config: scenario and run files, whose plant and experiment parts are the simulated
 # drives' options.
 add_library(tdvdc_sim_config config/scenario_file.cpp config/run_file.cpp)
 target_link_libraries(tdvdc_sim_config PUBLIC tdvdc_config sim_hal PRIVATE tdvdc_warnings)
 
 # The simulated-time runs behind `tdvdc scenario` and `tdvdc tune` (tests use them too).
-add_library(tdvdc_app src/firmware_loop.cpp src/runner.cpp src/report.cpp src/tune.cpp src/cli.cpp src/faults_doc.cpp src/flight_recorder_writer.cpp src/fault_matrix.cpp src/monitor_bench.cpp src/telemetry_log.cpp src/progress.cpp src/tde_margin_check.cpp src/robustness.cpp)
+add_library(tdvdc_app src/firmware_loop.cpp src/host_run.cpp src/runner.cpp src/report.cpp src/tune.cpp src/faults_doc.cpp src/fault_matrix.cpp src/monitor_bench.cpp src/progress.cpp src/tde_margin_check.cpp src/robustness.cpp)
 target_include_directories(tdvdc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(tdvdc_app PUBLIC tdvdc_sim_config tdvdc_config sim_hal hal firmware Threads::Threads PRIVATE nlohmann_json::nlohmann_json tdvdc_warnings)
+target_link_libraries(tdvdc_app PUBLIC tdvdc_device tdvdc_sim_config tdvdc_config sim_hal hal firmware Threads::Threads CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json tdvdc_warnings)
 
 add_executable(tdvdc src/main.cpp src/demo.cpp)
 target_link_libraries(tdvdc PRIVATE tdvdc_app tdvdc_warnings)
 target_compile_definitions(tdvdc PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
-
-# The programs' command lines (app/src/cli.hpp, docs/cli.md): CLI11, header-only (Debian
-# libcli11-dev). The target-only build configures this directory but builds no program from it, so
-# it needs no CLI11 (the cross build has no arm64 CLI11).
-if(NOT TDVDC_TARGET_ONLY)
-  find_package(CLI11 2.1 CONFIG REQUIRED)
-  target_link_libraries(tdvdc_app PUBLIC CLI11::CLI11)
 endif()
+
 # `tdvdc --version`: the project version and the source's git commit at configure time ("unknown"
 # outside a git checkout, e.g. a tarball; re-run cmake to refresh it after committing).
 set(TDVDC_GIT_COMMIT unknown)
@@ -46,8 +64,11 @@ if(Git_FOUND)
     endif()
   endif()
 endif()
-set_property(SOURCE src/main.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+set_property(SOURCE src/main.cpp device/tdvdcd.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              TDVDC_VERSION="${PROJECT_VERSION}" TDVDC_GIT_COMMIT="${TDVDC_GIT_COMMIT}")
+if(NOT TDVDC_HOST_PROGRAMS)
+  return()
+endif()
 
 # Wake-up latency: the cyclictest harness and the percentile definition our loop shares with it.
 add_library(tdvdc_cyclictest src/cyclictest.cpp)
@@ -78,7 +99,7 @@ endif()
 
 # The real-time run mode (`tdvdc run`, issue 5): run files, the real-time cycle, the run itself,
 # and the CSV comparison behind the release-vs-debug check (docs/executive.md).
-target_sources(tdvdc_app PRIVATE src/rt_cycle.cpp src/rt_run.cpp src/csv_diff.cpp src/cpu_dma_latency.cpp src/drives_cmd.cpp)
+target_sources(tdvdc_app PRIVATE src/csv_diff.cpp src/drives_cmd.cpp)
 
 # `tdvdc decode`: candump logs decoded per docs/protocol.md (in the library: tests use it too).
 target_sources(tdvdc_app PRIVATE src/decode_cmd.cpp)

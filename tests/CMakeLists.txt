@@ -92,6 +92,9 @@ target_link_libraries(test_family_bars PRIVATE tdvdc_app nlohmann_json::nlohmann
 # this VM is not real-time).
 tdvdc_test(test_rt_run test_rt_run.cpp)
 target_link_libraries(test_rt_run PRIVATE tdvdc_app tdvdc_alloc_counter)
+# The device program's files and loop (app/config/device_file.hpp, app/device/).
+tdvdc_test(test_device test_device.cpp)
+target_link_libraries(test_device PRIVATE tdvdc_app tdvdc_alloc_counter)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-out/rt_run)
 # Flight recordings are never overwritten (flight_<n> counts up): start from an empty directory.
 add_test(NAME rt_run_clean_output COMMAND ${CMAKE_COMMAND} -E rm -rf ${CMAKE_BINARY_DIR}/test-out/rt_run/out)
@@ -142,7 +145,8 @@ target_link_libraries(bus_budget_table PRIVATE hal tdvdc_warnings)
 # the box's example run file (in-process drives behind the codec, simulated time). Label deploy.
 add_test(NAME deploy_systemd_verify
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_systemd_units.sh ${PROJECT_SOURCE_DIR}/toolchain
-                 $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}/runs/ur10_can_1khz.yaml ${CMAKE_BINARY_DIR}/test-out/deploy)
+                 $<TARGET_FILE:tdvdc> $<TARGET_FILE:tdvdcd> ${TDVDC_DATA_DIR}/devices/ur10_can_1khz.yaml
+                 ${TDVDC_DATA_DIR}/runs/ur10_can_1khz.yaml ${CMAKE_BINARY_DIR}/test-out/deploy)
 set_tests_properties(deploy_systemd_verify PROPERTIES LABELS deploy TIMEOUT 120)
 # What tdvdc.service grants is enough and what it withholds is not needed: a wall-clock SocketCAN
 # run on vcan0 as uid 65534 with no capability and only the unit's LimitRTPRIO / LimitMEMLOCK, its
@@ -196,7 +200,7 @@ add_test(NAME check_config_shipped
                  ${CMAKE_BINARY_DIR}/test-out/check_config_shipped)
 add_test(NAME check_config_bad_inputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_config_bad_inputs.sh $<TARGET_FILE:tdvdc> ${TDVDC_DATA_DIR}
-                 ${CMAKE_BINARY_DIR}/test-out/check_config_bad_inputs)
+                 ${CMAKE_BINARY_DIR}/test-out/check_config_bad_inputs $<TARGET_FILE:tdvdcd>)
 set_tests_properties(check_config_shipped check_config_bad_inputs PROPERTIES LABELS config TIMEOUT 300)
 # Under the sanitizers the shipped-file check's strace part cannot hold: LeakSanitizer stops the
 # world at exit with a clone and fails under ptrace (exit 1). Label nosan there; release runs it.

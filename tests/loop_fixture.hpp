@@ -13,7 +13,7 @@
 
 #include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
-#include "rt_run.hpp"
+#include "host_run.hpp"
 #include "tdvdc/hal/sim_clock.hpp"
 #include "test_support.hpp"
 
@@ -21,7 +21,8 @@ namespace tdvdc::test {
 
 struct LoopFixture {
   hal::SimClock clock;
-  app::RtRun run{runConfig(), clock, app::RtRunOptions{}};
+  app::HostRtRun run{runConfig(), clock, app::RtRunOptions{}};
+  LoopFixture() { run.startBus(); }
 
   // One cycle of the executive: wake-up, read, estimate, control, monitor, write, publish.
   void step() noexcept { run.executive().runOnce(); }
@@ -30,20 +31,17 @@ struct LoopFixture {
 
   // The run of this fixture on `scenario_file` (under docs/scenarios/).
   static config::RunConfig runConfig(const std::string& scenario_file = "paper_ur10_j5_detect.yaml") {
-    config::RunConfig c;
+    config::RunConfig c = config::runOfScenario(config::loadScenario(kDataDir + "/scenarios/" + scenario_file));
     c.source_path = "loop_fixture";
-    c.scenario = config::loadScenario(kDataDir + "/scenarios/" + scenario_file);
-    c.scenario.firmware.monitor.actuator_effectiveness = true;  // d with its probe
-    c.scenario.experiment.faults.clear();
+    c.firmware.monitor.actuator_effectiveness = true;  // d with its probe
+    c.faults.clear();
     for (int joint : {5, 6}) {
       sim::FaultSpec f;
       f.joint = joint;
       f.kind = sim::FaultKind::kActuatorDeadReported;
       f.at_cycle = joint == 5 ? 5000 : 15000;
-      c.scenario.experiment.faults.push_back(f);
+      c.faults.push_back(f);
     }
-    c.duration_s = c.scenario.experiment.duration_s;
-    c.scenario.firmware.executive.period_s = c.scenario.firmware.period_s;
     return c;
   }
 };

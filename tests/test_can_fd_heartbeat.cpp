@@ -26,12 +26,22 @@ using testing::HasSubstr;
 namespace c4 = hal::cia402;
 
 const std::string kRunsDir = std::string(TDVDC_DATA_DIR) + "/runs";
+const std::string kDevicesDir = std::string(TDVDC_DATA_DIR) + "/devices";
 
 std::string readFile(const std::string& path) {
   std::ifstream in(path);
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// The shipped run file `run` (its plant and experiment) with its device file's text replaced by
+// `device_text`, parsed as `source` (messages name it).
+config::RunConfig runWithDevice(const std::string& run, const std::string& device_text, const std::string& source,
+                                const config::DeviceLoadOptions& options = {}) {
+  config::RunConfig c = config::loadRunConfig(kRunsDir + "/" + run + ".yaml", options);
+  static_cast<config::DeviceConfig&>(c) = config::parseDeviceConfig(device_text, source, kDevicesDir, options);
+  return c;
 }
 
 sim::Cia402DriveConfig sixDrives() {
@@ -178,16 +188,16 @@ TEST(MasterHeartbeatLost, TdvdcDrivesConsumesTheMastersHeartbeatWithTheRunFilesC
   const sim::CanDriveServerConfig sc = app::driveServerConfig(c);
   EXPECT_EQ(sc.master_heartbeat_timeout_s, 2.0);  // consumer_timeout_s: the same both ways
   EXPECT_EQ(sc.master_node, 0x7F);
-  std::string y = readFile(kRunsDir + "/paper_ur10_j5_vcan.yaml");
+  std::string y = readFile(kDevicesDir + "/paper_ur10_j5_vcan.yaml");
   const std::string hb = "consumer_timeout_s: 2.0}";
   ASSERT_NE(y.find(hb), std::string::npos);
   std::string own = y;
   own.replace(own.find(hb), hb.size(), "consumer_timeout_s: 2.0, drive_consumer_timeout_s: 0.25}");
-  EXPECT_EQ(app::driveServerConfig(config::parseRunConfig(own, "own.yaml", kRunsDir)).master_heartbeat_timeout_s, 0.25);
+  EXPECT_EQ(app::driveServerConfig(runWithDevice("paper_ur10_j5_vcan", own, "own.yaml")).master_heartbeat_timeout_s, 0.25);
   std::string bad = y;
   bad.replace(bad.find(hb), hb.size(), "consumer_timeout_s: 2.0, drive_consumer_timeout_s: 0.1}");
   try {
-    (void)config::parseRunConfig(bad, "bad.yaml", kRunsDir);
+    (void)runWithDevice("paper_ur10_j5_vcan", bad, "bad.yaml");
     FAIL() << "accepted";
   } catch (const config::ConfigError& e) {
     EXPECT_THAT(e.what(), HasSubstr("drive_consumer_timeout_s"));
@@ -198,7 +208,7 @@ TEST(MasterHeartbeatLost, TdvdcDrivesConsumesTheMastersHeartbeatWithTheRunFilesC
 // ---- sync_overflow ----------------------------------------------------------------------------
 
 std::string withKey(const std::string& key_line) {
-  std::string y = readFile(kRunsDir + "/paper_ur10_j5_vcan.yaml");
+  std::string y = readFile(kDevicesDir + "/paper_ur10_j5_vcan.yaml");
   const std::string at = "  layout: classic\n";
   y.replace(y.find(at), at.size(), at + key_line);
   return y;
@@ -206,7 +216,7 @@ std::string withKey(const std::string& key_line) {
 
 TEST(SyncOverflow, RunFileKeyTakesZeroOrTwoTo240AndReachesTheMasterTheDrivesAndTheBudget) {
   for (int v : {0, 2, 17, 240}) {
-    const config::RunConfig c = config::parseRunConfig(withKey("  sync_overflow: " + std::to_string(v) + "\n"), "s.yaml", kRunsDir);
+    const config::RunConfig c = runWithDevice("paper_ur10_j5_vcan", withKey("  sync_overflow: " + std::to_string(v) + "\n"), "s.yaml");
     EXPECT_EQ(c.bus.sync_overflow, v);
     EXPECT_EQ(app::socketCanConfig(c.bus, 1e-4).sync_overflow, v);
     EXPECT_EQ(app::driveServerConfig(c).sync_overflow, v);
@@ -217,7 +227,7 @@ TEST(SyncOverflow, RunFileKeyTakesZeroOrTwoTo240AndReachesTheMasterTheDrivesAndT
   }
   for (const char* v : {"1", "241", "255", "-1", "256", "2.5", "yes"}) {
     try {
-      (void)config::parseRunConfig(withKey(std::string("  sync_overflow: ") + v + "\n"), "s.yaml", kRunsDir);
+      (void)runWithDevice("paper_ur10_j5_vcan", withKey(std::string("  sync_overflow: ") + v + "\n"), "s.yaml");
       ADD_FAILURE() << v << " accepted";
     } catch (const config::ConfigError& e) {
       EXPECT_THAT(e.what(), HasSubstr("bus.sync_overflow")) << v;
@@ -226,7 +236,7 @@ TEST(SyncOverflow, RunFileKeyTakesZeroOrTwoTo240AndReachesTheMasterTheDrivesAndT
   }
   // The message says what is allowed.
   try {
-    (void)config::parseRunConfig(withKey("  sync_overflow: 1\n"), "s.yaml", kRunsDir);
+    (void)runWithDevice("paper_ur10_j5_vcan", withKey("  sync_overflow: 1\n"), "s.yaml");
   } catch (const config::ConfigError& e) {
     EXPECT_THAT(e.what(), HasSubstr("[2, 240]"));
     EXPECT_THAT(e.what(), HasSubstr("0 (SYNC without the counter)"));
@@ -290,11 +300,11 @@ TEST(FdAggregate, RunFileKeyIsAcceptedOnFdInterfacesAndRefusedOnClassicOnesOrWit
   EXPECT_EQ(app::socketCanConfig(c.bus, 1e-4).layout, c4::BusLayout::kFdAggregate);
   EXPECT_EQ(app::driveServerConfig(c).drives.layout, c4::BusLayout::kFdAggregate);
   EXPECT_TRUE(app::driveServerConfig(c).interfaces[0].fd);
-  std::string y = readFile(kRunsDir + "/paper_ur10_j5_vcan_fd.yaml");
+  std::string y = readFile(kDevicesDir + "/paper_ur10_j5_vcan_fd.yaml");
   std::string classic = y;
   classic.replace(classic.find("fd: true"), 8, "fd: false");
   try {
-    (void)config::parseRunConfig(classic, "c.yaml", kRunsDir);
+    (void)runWithDevice("paper_ur10_j5_vcan_fd", classic, "c.yaml");
     ADD_FAILURE() << "accepted";
   } catch (const config::ConfigError& e) {
     EXPECT_THAT(e.what(), HasSubstr("bus.layout"));
@@ -376,9 +386,9 @@ TEST(FdAggregate, TheInProcessCodecBusGivesTheClassicValuesAndTheVelocityFromThe
 }
 
 TEST(FdAggregate, TheBudgetOfTheFdLayoutIsTwoFdFramesAndTheSync) {
-  std::string y = readFile(kRunsDir + "/paper_ur10_j5_vcan_fd.yaml");
+  std::string y = readFile(kDevicesDir + "/paper_ur10_j5_vcan_fd.yaml");
   y.replace(y.find("bitrate: 0, fd: true"), 20, "bitrate: 1000000, data_bitrate: 8000000, fd: true");
-  const config::RunConfig c = config::parseRunConfig(y, "fd.yaml", kRunsDir, config::RunLoadOptions{false});
+  const config::RunConfig c = runWithDevice("paper_ur10_j5_vcan_fd", y, "fd.yaml", config::RunLoadOptions{false});
   const std::vector<hal::budget::InterfaceBudgetInput> in = config::budgetInputs(c);
   ASSERT_EQ(in.size(), 1u);
   const hal::budget::BudgetRow r = hal::budget::budgetFor(in[0]);

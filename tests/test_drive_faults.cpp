@@ -90,7 +90,7 @@ TEST(BusFaultKinds, TheInProcessBackendsRefuseTheBusOnlyKindsNamingTheKeyAndWhat
     f.joint = 4;
     f.kind = k;
     f.at_s = 0.1;
-    c.scenario.experiment.faults = {f};
+    c.faults = {f};
     EXPECT_TRUE(sim::isBusOnly(k));
     for (config::BusCodec codec : {config::BusCodec::kNone, config::BusCodec::kCia402}) {
       app::LoopOptions lo;
@@ -98,7 +98,7 @@ TEST(BusFaultKinds, TheInProcessBackendsRefuseTheBusOnlyKindsNamingTheKeyAndWhat
       lo.bus.backend = config::BusBackend::kSim;
       lo.bus.codec = codec;
       try {
-        app::FirmwareLoop loop(c.scenario, lo);
+        app::FirmwareLoop loop(c.scenario(), lo);
         ADD_FAILURE() << sim::toString(k) << " accepted in process";
       } catch (const std::invalid_argument& e) {
         EXPECT_THAT(e.what(), AllOf(HasSubstr("faults[0].kind = " + std::string(sim::toString(k))), HasSubstr("only on a CAN bus"),
@@ -113,11 +113,11 @@ TEST(BusFaultKinds, TheInProcessBackendsRefuseTheBusOnlyKindsNamingTheKeyAndWhat
   f.kind = sim::FaultKind::kEmcy;
   f.error_code = 0x2310;
   f.at_s = 0.1;
-  c.scenario.experiment.faults = {f};
+  c.faults = {f};
   app::LoopOptions lo;
   lo.bus = c.bus;
   lo.bus.backend = config::BusBackend::kSim;
-  EXPECT_NO_THROW(app::FirmwareLoop(c.scenario, lo));
+  EXPECT_NO_THROW(app::FirmwareLoop(c.scenario(), lo));
 }
 
 TEST(BusFaultKinds, EmcyIsADriveTripWithItsOwnCodeInTheSimulatedDrives) {
@@ -245,7 +245,7 @@ TEST(BusTime, RunFileKeyNeedsBitRatesAndLockstepAndLetsAnInfeasibleBusRunWithAWa
   EXPECT_TRUE(c.bus.bus_time);
   ASSERT_EQ(c.bus.warnings.size(), 1u);
   EXPECT_THAT(c.bus.warnings[0], AllOf(HasSubstr("infeasible"), HasSubstr("bus_time: true lets it run")));
-  const sim::Cia402DriveConfig d = app::cia402DriveConfig(c.bus, c.scenario.firmware.period_s);
+  const sim::Cia402DriveConfig d = app::cia402DriveConfig(c.bus, c.firmware.period_s);
   EXPECT_TRUE(d.bus_time.enabled);
   EXPECT_EQ(d.bus_time.period_s, 1e-4);
   EXPECT_EQ(d.bus_time.bitrate_bps[0], 1'000'000u);

@@ -33,7 +33,8 @@ TEST(FirmwareConfig, EveryShippedScenarioLoadsAndAssemblesWithoutTheSimulator) {
       const std::string what = err.what();
       ASSERT_NE(what.find("estimator: got 'kalman' without encoder_counts_per_rev"), std::string::npos) << what;
       const config::ConfigFileText file = config::readConfigFile(e.path().string());
-      c = config::readFirmwareSections(config::parseYamlText(file.text, e.path().string()), file.base_dir, true);
+      c = config::readFirmwareSections(config::parseYamlText(file.text, e.path().string()), file.base_dir,
+                                        config::FirmwareSource::kScenarioWithPlant);
       c.estimator.encoder_counts_per_rev = 1u << 20;
       c.estimator.encoder_noise_counts = 0.5;
     }

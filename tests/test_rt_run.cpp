@@ -18,7 +18,7 @@
 #include "config/config_error.hpp"
 #include "config/run_file.hpp"
 #include "firmware_loop.hpp"
-#include "rt_run.hpp"
+#include "host_run.hpp"
 #include "telemetry_log.hpp"
 #include "test_support.hpp"
 #include "tdvdc/firmware/mode_machine.hpp"
@@ -74,15 +74,15 @@ std::string runErrorOf(const std::string& yaml) {
 
 TEST(RunFile, ExampleLoadsWithItsValues) {
   const config::RunConfig c = config::loadRunConfig(kPaperRun);
-  EXPECT_EQ(c.scenario.name, "paper_ur10_j5");
+  EXPECT_EQ(c.scenario_name, "paper_ur10_j5");
   EXPECT_EQ(c.duration_s, 10.0);
   EXPECT_EQ(c.controller, fw::ControllerKind::kTdVdc);
-  EXPECT_EQ(c.scenario.firmware.executive.period_s, 1e-4);
-  EXPECT_EQ(c.scenario.firmware.executive.overrun_fault_cycles, 10);
-  EXPECT_FALSE(c.scenario.firmware.rt.enforce);
-  EXPECT_EQ(c.scenario.firmware.rt.fifo_priority, 80);
-  EXPECT_EQ(c.scenario.firmware.rt.cpu, -1);
-  EXPECT_TRUE(c.scenario.firmware.rt.lock_memory);
+  EXPECT_EQ(c.firmware.executive.period_s, 1e-4);
+  EXPECT_EQ(c.firmware.executive.overrun_fault_cycles, 10);
+  EXPECT_FALSE(c.firmware.rt.enforce);
+  EXPECT_EQ(c.firmware.rt.fifo_priority, 80);
+  EXPECT_EQ(c.firmware.rt.cpu, -1);
+  EXPECT_TRUE(c.firmware.rt.lock_memory);
   EXPECT_TRUE(c.telemetry.csv_path.empty());
   EXPECT_EQ(c.telemetry.tdlog_path, "out/paper_ur10_j5_rt/telemetry.tdlog");
 }
@@ -91,10 +91,10 @@ TEST(RunFile, MinimalFileTakesTheDefaults) {
   const config::RunConfig c =
       config::parseRunConfig("scenario: ../scenarios/paper_ur10_j5.yaml\nduration_s: 1\n", "run.yaml", kRunsDir);
   EXPECT_EQ(c.controller, fw::ControllerKind::kTdVdc);
-  EXPECT_EQ(c.scenario.firmware.executive.period_s, c.scenario.firmware.period_s);
-  EXPECT_EQ(c.scenario.firmware.executive.overrun_fault_cycles, 10);
-  EXPECT_EQ(c.scenario.firmware.executive.watchdog_periods, 10);
-  EXPECT_TRUE(c.scenario.firmware.rt.enforce);  // production default
+  EXPECT_EQ(c.firmware.executive.period_s, c.firmware.period_s);
+  EXPECT_EQ(c.firmware.executive.overrun_fault_cycles, 10);
+  EXPECT_EQ(c.firmware.executive.watchdog_periods, 10);
+  EXPECT_TRUE(c.firmware.rt.enforce);  // production default
   EXPECT_TRUE(c.telemetry.tdlog_path.empty());
   EXPECT_TRUE(c.flight_recorder_dir.empty());
 }
@@ -226,16 +226,16 @@ TEST(FirmwareLoopBus, CodecCia402IsTheLoopbackBusAroundTheSimulatedDrivesStartin
   app::LoopOptions lo;
   lo.bus = c.bus;
   lo.bus.backend = config::BusBackend::kSim;
-  app::FirmwareLoop loop(c.scenario, lo);
+  app::FirmwareLoop loop(c.scenario(), lo);
   EXPECT_NE(dynamic_cast<sim::Cia402LoopbackBus*>(&loop.bus()), nullptr);
   ASSERT_NE(loop.simulated(), nullptr);
   EXPECT_EQ(loop.bus().commandLatencyCycles(), 1);  // transport_delay_cycles 1 behind CiA 402
-  EXPECT_EQ(loop.simulated()->initialPosition(), app::simulatedStartPosition(c.scenario, c.controller));
-  EXPECT_EQ(loop.simulated()->initialPosition(), loop.firmware().task().startJoints() + c.scenario.experiment.initial_offset_rad);
+  EXPECT_EQ(loop.simulated()->initialPosition(), app::simulatedStartPosition(c.scenario(), c.controller));
+  EXPECT_EQ(loop.simulated()->initialPosition(), loop.firmware().task().startJoints() + c.initial_offset_rad);
   lo.bus.codec = config::BusCodec::kNone;
-  app::FirmwareLoop raw(c.scenario, lo);
+  app::FirmwareLoop raw(c.scenario(), lo);
   EXPECT_NE(dynamic_cast<sim::SimulatedDrives*>(&raw.bus()), nullptr);
-  EXPECT_EQ(raw.bus().commandLatencyCycles(), c.scenario.simOptions().transport_delay_cycles);
+  EXPECT_EQ(raw.bus().commandLatencyCycles(), c.scenario().simOptions().transport_delay_cycles);
 }
 
 TEST(FirmwareLoopBus, SocketCanBackendNamesTheMissingInterfaceAtStart) {
@@ -245,7 +245,7 @@ TEST(FirmwareLoopBus, SocketCanBackendNamesTheMissingInterfaceAtStart) {
   app::LoopOptions lo;
   lo.bus = c.bus;
   try {
-    app::FirmwareLoop loop(c.scenario, lo);
+    app::FirmwareLoop loop(c.scenario(), lo);
     FAIL() << "started";
   } catch (const std::runtime_error& e) {
     EXPECT_THAT(e.what(), HasSubstr("vcan9"));
@@ -289,11 +289,11 @@ TEST(RtRunSimulated, NoAllocationOverEveryModeWithTelemetryOn) {
   j6.joint = 6;
   j6.kind = sim::FaultKind::kActuatorDeadReported;
   j6.at_s = 5.0;
-  c.scenario.experiment.faults.push_back(j6);
+  c.faults.push_back(j6);
   hal::SimClock clock;
   app::RtRunOptions o;
   o.lossless = true;
-  app::RtRun run(c, clock, o);
+  app::HostRtRun run(c, clock, o);
   run.startThreads();
   run.runCycles(1);
   long allocations = 0;
@@ -324,13 +324,13 @@ TEST(RtRunSimulated, KConsecutiveOverrunsSafeStopAtTheExactCycle) {
   // cycle 3005 raises consecutive_overruns and starts the safe stop.
   TempDir dir;
   config::RunConfig c = paperRun(dir);
-  c.scenario.experiment.faults.clear();
-  c.scenario.firmware.executive.overrun_fault_cycles = 5;
+  c.faults.clear();
+  c.firmware.executive.overrun_fault_cycles = 5;
   hal::SimClock clock;
   for (std::uint64_t s = 3000; s < 3005; ++s) clock.setLateWakeup(s, 150000);
   app::RtRunOptions o;
   o.lossless = true;
-  app::RtRun run(c, clock, o);
+  app::HostRtRun run(c, clock, o);
   run.startThreads();
   run.runCycles(4000);
   const app::RtRunSummary r = run.finish();
@@ -376,9 +376,9 @@ TEST(RtRunSimulated, KConsecutiveOverrunsSafeStopAtTheExactCycle) {
 TEST(RtRunSimulated, WatchdogTripMakesTheNextWriteCommandDrivesOff) {
   TempDir dir;
   config::RunConfig c = paperRun(dir);
-  c.scenario.experiment.faults.clear();
+  c.faults.clear();
   hal::SimClock clock;
-  app::RtRun run(c, clock, app::RtRunOptions{true, false, false, 0});
+  app::HostRtRun run(c, clock, app::RtRunOptions{true, false, false, 0});
   run.startThreads();
   run.runCycles(100);
   for (const auto& t : (*run.firmwareLoop().simulated()).truth()) EXPECT_FALSE(t.braked);

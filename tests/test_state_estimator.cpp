@@ -18,7 +18,7 @@
 #include "config/run_file.hpp"
 #include "config/scenario_file.hpp"
 #include "loop_fixture.hpp"
-#include "rt_run.hpp"
+#include "host_run.hpp"
 #include "tdvdc/firmware/assembly.hpp"
 #include "tdvdc/firmware/control_model.hpp"
 #include "tdvdc/firmware/dynamics.hpp"
@@ -275,11 +275,12 @@ TEST(StateEstimator, AssembledLoopWithKalmanAllocatesNothing) {
   // The fixture's loop (tests/loop_fixture.hpp: every detector, joint 5 then 6 dead) on the
   // realistic sensing of paper_ur10_j5_realistic_detect, with the Kalman estimator for its encoder.
   config::RunConfig c = test::LoopFixture::runConfig("paper_ur10_j5_realistic_detect.yaml");
-  c.scenario.firmware.estimator.kind = fw::EstimatorKind::kKalman;
-  c.scenario.firmware.estimator.encoder_counts_per_rev = c.scenario.plant.sim.encoder_counts_per_rev;
-  c.scenario.firmware.estimator.encoder_noise_counts = c.scenario.plant.sim.encoder_noise_counts;
+  c.firmware.estimator.kind = fw::EstimatorKind::kKalman;
+  c.firmware.estimator.encoder_counts_per_rev = c.plant.sim.encoder_counts_per_rev;
+  c.firmware.estimator.encoder_noise_counts = c.plant.sim.encoder_noise_counts;
   hal::SimClock clock;
-  auto run = std::make_unique<app::RtRun>(c, clock, app::RtRunOptions{});
+  auto run = std::make_unique<app::HostRtRun>(c, clock, app::RtRunOptions{});
+  run->startBus();
   ASSERT_EQ(run->rtCycle().control().estimatorKind(), fw::EstimatorKind::kKalman);
   bool saw_underactuated = false;
   long first_fault_cycle = -1;

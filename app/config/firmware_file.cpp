@@ -255,16 +255,21 @@ void readEstimator(const YamlField& f, fw::EstimatorParams& p, bool encoder_opti
 
 }  // namespace
 
-fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir, bool encoder_from_plant) {
+fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir, FirmwareSource source) {
+  const bool device = source == FirmwareSource::kDevice;
   fw::FirmwareConfig c;
   c.period_s = readDouble(requireKey(root, "period_s"), NumberRange::closed(1e-5, 1e-2));
   const YamlField models = requireKey(root, "models");
-  requireKeys(models, {"plant", "nominal"});  // models.plant is the simulation's
+  if (device) {
+    requireKeys(models, {"nominal"});  // a box has no simulated plant
+  } else {
+    requireKeys(models, {"plant", "nominal"});  // models.plant is the simulation's
+  }
   c.nominal_model_path = resolvePath(requireKey(models, "nominal"), base_dir);
   c.nominal_model = loadModelAt(requireKey(models, "nominal"), c.nominal_model_path);
 
   if (auto f = optionalKey(root, "fault_handling")) {
-    const std::string h = readChoice(*f, {"known_instant", "known_instant_checked", "monitor"});
+    const std::string h = device ? readChoice(*f, {"monitor"}) : readChoice(*f, {"known_instant", "known_instant_checked", "monitor"});
     c.fault_handling = h == "monitor"                 ? fw::FaultHandling::kMonitor
                        : h == "known_instant_checked" ? fw::FaultHandling::kKnownInstantChecked
                                                       : fw::FaultHandling::kKnownInstant;
@@ -289,7 +294,7 @@ fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string
   c.lambda_per_s = readDouble(requireKey(root, "lambda_per_s"), NumberRange::positive());
   c.velocity_filter_hz = readDouble(requireKey(root, "velocity_filter_hz"), NumberRange{0.0, 0.5 / c.period_s, false, true});
   readControllers(requireKey(root, "controllers"), c.lambda_per_s, c.period_s, c.nominal_model, c.controllers);
-  if (auto f = optionalKey(root, "estimator")) readEstimator(*f, c.estimator, encoder_from_plant);
+  if (auto f = optionalKey(root, "estimator")) readEstimator(*f, c.estimator, source == FirmwareSource::kScenarioWithPlant);
   return c;
 }
 
@@ -360,7 +365,7 @@ fw::FirmwareConfig loadFirmwareConfig(const std::string& path) {
   std::vector<std::string> keys = kFirmwareKeys;
   keys.insert(keys.end(), kScenarioOnlyKeys.begin(), kScenarioOnlyKeys.end());
   requireKeys(root, keys);
-  fw::FirmwareConfig c = readFirmwareSections(root, file.base_dir);
+  fw::FirmwareConfig c = readFirmwareSections(root, file.base_dir, FirmwareSource::kScenarioAlone);
   readTaskPath(requireKey(root, "trajectory"), c);  // the path is checked against this firmware
   return c;
 }

@@ -7,6 +7,7 @@
 // (scenario_file.hpp, with the simulated drives).
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "config/yaml_checked.hpp"
@@ -22,9 +23,13 @@ extern const std::vector<std::string> kScenarioOnlyKeys;
 // Reads the firmware sections of `root` (a scenario file's top-level map; other keys are left to
 // the caller, who checks them). Model paths are relative to base_dir. Throws ConfigError naming
 // the file, line, key, value and what is allowed.
-// encoder_from_plant (a scenario): estimator kalman may leave its encoder keys out, the caller
-// fills them from the simulated plant.
-fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir, bool encoder_from_plant = false);
+// Whose firmware sections they are. A scenario's may hold models.plant (the simulation's); read
+// with its plant (kScenarioWithPlant), estimator kalman may leave its encoder keys out (the caller
+// fills them from the simulated plant), read alone (kScenarioAlone) it must state them. A device
+// file's (kDevice): models holds nominal only, the encoder is stated, and fault_handling, if given,
+// is monitor (a box always diagnoses).
+enum class FirmwareSource : std::uint8_t { kScenarioWithPlant, kScenarioAlone, kDevice };
+fw::FirmwareConfig readFirmwareSections(const YamlField& root, const std::string& base_dir, FirmwareSource source);
 
 // The trajectory section (a map with flange_orientation_W, ik_branch_guess_rad, waypoints,
 // repeat), checked against the firmware: every waypoint reachable on one IK branch of the

@@ -1,7 +1,9 @@
-// Run files (docs/runs/*.yaml, format in docs/run_format.md): one `tdvdc run` of the controller
-// at wall-clock rate through the executive: which scenario (plant, models, path, faults, gains),
-// how long, which controller, the executive's period and limits, the real-time set-up, and where
-// telemetry and the flight recorder go. Loaded and validated completely before anything starts.
+// Run files (docs/runs/*.yaml, format in docs/run_format.md): one `tdvdc run` of the device loop at
+// wall-clock rate through the executive, on the host: a device file (device_file.hpp: firmware,
+// path, controller, bus, executive, rt, telemetry) with, for simulated drives, a scenario's plant
+// and experiment (its faults and start offset) and a duration. A run file may instead carry the
+// device's sections inline, with the firmware and path of its scenario. Loaded and validated
+// completely before anything starts.
 #pragma once
 
 #include <array>
@@ -9,109 +11,40 @@
 #include <string>
 #include <vector>
 
+#include "config/device_file.hpp"
 #include "config/scenario_file.hpp"
-#include "tdvdc/firmware/executive.hpp"
-#include "tdvdc/hal/bus_budget.hpp"
-#include "tdvdc/hal/cia402_codec.hpp"
 
 namespace tdvdc::config {
 
-// Which drives the loop talks to (key bus.backend): the in-process simulated drives, or CiA 402
-// drives over SocketCAN (hal::SocketCanBus; docs/socketcan.md).
-enum class BusBackend : std::uint8_t { kSim, kSocketCan };
-// The in-process backend's transport (key bus.codec): none (the simulated drives' values as they
-// are) or cia402 (sim::Cia402LoopbackBus: every frame through the wire's encode / decode).
-enum class BusCodec : std::uint8_t { kNone, kCia402 };
-[[nodiscard]] const char* toString(BusBackend backend) noexcept;  // "sim", "socketcan"
-[[nodiscard]] const char* toString(BusCodec codec) noexcept;      // "none", "cia402"
-
-// One CAN interface of the bus section (bus.interfaces[i]).
-struct BusInterfaceConfig {
-  std::string name;                // e.g. can0, vcan0
-  std::uint32_t bitrate = 0;       // nominal bit/s; 0: no bit timing (vcan), budget "n/a"
-  std::uint32_t data_bitrate = 0;  // FD data phase bit/s (fd only; 0 on a classic bus)
-  bool fd = false;                 // CAN FD controller (CAN_RAW_FD_FRAMES)
-};
-
-// The drive of one joint (bus.drives[i], stored by joint).
-struct BusDriveConfig {
-  int interface = 0;              // index into BusConfig::interfaces
-  std::uint8_t node_id = 1;       // 1..127, unique per interface
-  hal::cia402::DriveScaling scaling{};
-};
-
-// The run file's bus section (docs/run_format.md, "The bus section").
-struct BusConfig {
-  BusBackend backend = BusBackend::kSim;
-  BusCodec codec = BusCodec::kNone;
-  bool lockstep = true;
-  // Bus-time mode (docs/socketcan.md, "Bus time"): the simulated drives' answers keep the wire
-  // time of each interface's bit rate (a frame that misses its cycle is not delivered).
-  bool bus_time = false;
-  double reply_timeout_s = 5e-4;
-  hal::cia402::BusLayout layout = hal::cia402::BusLayout::kClassic;
-  double warn_load = hal::budget::kDefaultWarnThreshold;
-  double master_heartbeat_s = 0.1;  // the master's heartbeat producer period
-  double drive_heartbeat_s = 0.1;   // each drive's heartbeat producer period (0x1017)
-  double heartbeat_timeout_s = 0.3; // consumer timeout (0x1016): the master raises heartbeat_timeout
-  // The drives' consumer of the master's heartbeat (their 0x1016; the drive server's): default
-  // heartbeat_timeout_s. On its expiry each drive brakes and reports EMCY 0x8130.
-  double drive_consumer_timeout_s = 0.3;
-  // The drives' 0x1019 (hal::SocketCanConfig::sync_overflow): 0 SYNC without data, 2..240 with the counter.
-  int sync_overflow = 0;
-  double boot_timeout_s = 2.0;
-  int tx_drop_fault_cycles = 3;        // hal::SocketCanConfig's, same meaning and defaults
-  int node_conflict_syncs = 3;
-  int node_conflict_window_syncs = 100;
-  // Declared interfaces and the six drives (drives[j] is joint j+1); has_drives false when the
-  // section has no drives (allowed for backend sim with codec none only).
-  std::vector<BusInterfaceConfig> interfaces;
-  std::array<BusDriveConfig, 6> drives{};
-  bool has_drives = false;
-  // The section's own scaling (bus.scaling), which each drive's keys override (tdvdc check-config
-  // prints it).
-  hal::cia402::DriveScaling scaling{};
-  // Budget warnings (load above warn_load), one line each; the programs print them at load.
-  std::vector<std::string> warnings;
-};
-
-struct RunTelemetryConfig {
-  std::string csv_path;    // empty: no CSV
-  std::string tdlog_path;  // empty: no tdlog
-  double progress_s = 0.0;  // record time between progress lines on stderr; 0: none
-};
-
-struct RunConfig {
-  std::string source_path;
+// A device configuration with what the host adds to simulate it.
+struct RunConfig : DeviceConfig {
+  std::string device_path;    // the device file, resolved; empty: the device's sections are inline
   std::string scenario_path;  // resolved against the run file's directory
-  // Its firmware part carries the run file's executive and rt sections (executive.period_s is
-  // the scenario's period).
-  Scenario scenario;
+  std::string scenario_name;
+  // The simulated plant and the experiment's faults and start offset, from the scenario. The
+  // firmware and the path are the device's (DeviceConfig::firmware, ::path).
+  PlantConfig plant;
+  std::vector<sim::FaultSpec> faults;
+  fw::JointVec initial_offset_rad = fw::JointVec::Zero();
   double duration_s = 0.0;
-  fw::ControllerKind controller = fw::ControllerKind::kTdVdc;
-  BusConfig bus;
-  RunTelemetryConfig telemetry;
-  std::string flight_recorder_dir;  // empty: the recorder runs, nothing is written
+  // The scenario the simulated-time parts run: the device's firmware and path, the plant and
+  // experiment above.
+  [[nodiscard]] Scenario scenario() const;
 };
 
-// Throws ConfigError naming the file, line, key, value and what is allowed. The scenario path is
-// relative to the run file's directory; output paths (telemetry, flight_recorder_dir) are used
-// as written (relative ones against the current directory).
-struct RunLoadOptions {
-  // false: a bus over its budget is not refused (tdvdc budget prints the table and exits 1).
-  bool refuse_over_budget = true;
-};
+// A run of `scenario` as it stands: its firmware and path as the device's, its plant and experiment,
+// the in-process simulated drives (the device's other sections at their defaults).
+[[nodiscard]] RunConfig runOfScenario(const Scenario& scenario);
+
+// Throws ConfigError naming the file, line, key, value and what is allowed. The device and scenario
+// paths are relative to the run file's directory; output paths (telemetry, flight_recorder_dir)
+// are used as written (relative ones against the current directory).
+using RunLoadOptions = DeviceLoadOptions;
 RunConfig loadRunConfig(const std::string& path, const RunLoadOptions& options = {});
+// A device file, or the device part of a run file (one with the key `scenario`): for the commands
+// that need only what a box is configured with (tdvdc budget).
+DeviceConfig loadDeviceOrRunConfig(const std::string& path, const RunLoadOptions& options = {});
 RunConfig parseRunConfig(const std::string& yaml_text, const std::string& source_name, const std::string& base_dir,
                          const RunLoadOptions& options = {});
-
-// The bus budget's input for each declared interface (hal::budget), from the bus section and the
-// scenario's period.
-[[nodiscard]] std::vector<hal::budget::InterfaceBudgetInput> budgetInputs(const RunConfig& config);
-
-// A command-line override of bus.backend / bus.codec (tdvdc run --backend / --codec): throws
-// ConfigError naming the run file when the result needs what the section does not declare
-// (socketcan: interfaces and drives; codec cia402: drives).
-void overrideBus(RunConfig& config, BusBackend backend, BusCodec codec);
 
 }  // namespace tdvdc::config

@@ -130,7 +130,7 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& source_n
   s.source_path = source_name;
   s.name = readString(requireKey(root, "name"));
   s.description = readString(requireKey(root, "description"));
-  s.firmware = readFirmwareSections(root, base_dir, true);
+  s.firmware = readFirmwareSections(root, base_dir, FirmwareSource::kScenarioWithPlant);
   const double T = s.firmware.period_s;
 
   // The plant: the simulated arm and its drives, at the firmware's period.

@@ -47,7 +47,7 @@
 #include "json_out.hpp"
 #include "kdl_peer.hpp"
 #include "firmware_loop.hpp"
-#include "rt_run.hpp"
+#include "host_run.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
 #include "tdvdc/firmware/state_estimator.hpp"
 #include "tdvdc/firmware/tdvdc.hpp"
@@ -202,7 +202,7 @@ CycleBench timeRtCycles(const config::RunConfig& run, std::uint64_t cycles, int 
   o.flight_recorder_files = false;
   config::RunConfig c = run;
   c.telemetry.progress_s = 0.0;
-  app::RtRun r(c, clock, o);
+  app::HostRtRun r(c, clock, o);
   r.startThreads();  // before the RT thread: they must not inherit SCHED_FIFO
   CycleBench out;
   std::thread rt([&] {
@@ -248,9 +248,9 @@ struct OursWindow {
 
 OursWindow measureOurWakeups(const config::RunConfig& run, double seconds, int period_us, int priority, bool watchdog) {
   config::RunConfig c = run;
-  c.scenario.firmware.rt.enforce = false;
-  c.scenario.firmware.rt.fifo_priority = priority;
-  c.scenario.firmware.rt.lock_memory = true;
+  c.firmware.rt.enforce = false;
+  c.firmware.rt.fifo_priority = priority;
+  c.firmware.rt.lock_memory = true;
   c.telemetry.progress_s = 0.0;
   app::RealtimeOptions ro;
   ro.cycles = static_cast<std::uint64_t>(std::llround(seconds * 1e6 / period_us));
@@ -275,7 +275,7 @@ OursWindow measureOurWakeups(const config::RunConfig& run, double seconds, int p
 app::RtRunSummary measureRunTelemetry(const config::RunConfig& run, double seconds, const std::string& dir) {
   config::RunConfig c = run;
   c.duration_s = seconds;
-  c.scenario.firmware.rt.enforce = false;
+  c.firmware.rt.enforce = false;
   c.telemetry.csv_path = (std::filesystem::path(dir) / "telemetry.csv").string();
   c.telemetry.tdlog_path = (std::filesystem::path(dir) / "telemetry.tdlog").string();
   c.telemetry.progress_s = 0.0;
@@ -583,7 +583,7 @@ app::MonitorOverhead benchMonitorOverhead(const BenchArgs& args) {
 
 // The real-time cycle without the plant, 10^6 cycles back to back.
 CycleBench benchRtCycle(const BenchArgs& args) {
-  if (args.run_config.scenario.firmware.period_s * 1e6 != kLoopPeriod_us) {
+  if (args.run_config.firmware.period_s * 1e6 != kLoopPeriod_us) {
     throw std::runtime_error("--run " + args.run_config.source_path + ": its period is not the loop's " +
                              std::to_string(kLoopPeriod_us) + " us");
   }
@@ -800,7 +800,7 @@ VcanCycleResult measureVcanCycles(const config::RunConfig& run_in, const std::st
   if (!out.missing.empty()) return out;
   config::RunConfig run = run_in;
   run.bus.interfaces[0].name = iface;
-  const std::unique_ptr<sim::SimulatedDrives> drives = app::makeSimulatedDrives(run.scenario, run.controller, true);
+  const std::unique_ptr<sim::SimulatedDrives> drives = app::makeSimulatedDrives(run.scenario(), run.controller, true);
   sim::CanDriveServerConfig sc;
   sc.interface = iface;
   sc.fd = run.bus.interfaces[0].fd;
@@ -825,12 +825,12 @@ VcanCycleResult measureVcanCycles(const config::RunConfig& run_in, const std::st
   lo.real_time = true;
   lo.flight_recorder = true;
   const auto t0 = Clock::now();
-  app::FirmwareLoop fl(run.scenario, lo);  // starts the bus: boot-up, NMT start, first feedback
+  app::FirmwareLoop fl(run.scenario(), lo);  // starts the bus: boot-up, NMT start, first feedback
   out.start_s = std::chrono::duration<double>(Clock::now() - t0).count();
   hal::ControlLoop& loop = fl.loop();
   std::vector<double> us;
   us.reserve(cycles);
-  const double T = run.scenario.firmware.period_s;
+  const double T = run.firmware.period_s;
   const auto w0 = Clock::now();
   for (std::uint64_t k = 0; k < cycles; ++k) {
     loop.read();
@@ -1024,7 +1024,7 @@ void printWakeupAndTelemetryText(const BenchArgs& args, const BenchResults& r) {
   if (const auto& tele = r.telemetry) {
     std::printf("telemetry over %.0f s at %.0f Hz, logger writing CSV + tdlog: pushed %llu, dropped %llu, written %llu"
                 " (%.0f MB), %llu overruns\n",
-                args.telemetry_seconds, 1.0 / args.run_config.scenario.firmware.period_s,
+                args.telemetry_seconds, 1.0 / args.run_config.firmware.period_s,
                 static_cast<unsigned long long>(tele->telemetry_pushed),
                 static_cast<unsigned long long>(tele->telemetry_dropped),
                 static_cast<unsigned long long>(tele->telemetry_written), static_cast<double>(tele->telemetry_bytes) * 1e-6,

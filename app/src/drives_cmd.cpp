@@ -28,7 +28,7 @@ sim::CanDriveServerConfig driveServerConfig(const config::RunConfig& c) {
   sim::CanDriveServerConfig sc;
   sc.interfaces.clear();
   for (const config::BusInterfaceConfig& i : c.bus.interfaces) sc.interfaces.push_back(sim::CanDriveInterface{i.name, i.fd});
-  sc.drives = cia402DriveConfig(c.bus, c.scenario.firmware.period_s);
+  sc.drives = cia402DriveConfig(c.bus, c.firmware.period_s);
   sc.heartbeat_period_s = c.bus.drive_heartbeat_s;
   sc.return_on_nmt_stop = true;
   sc.sync_overflow = static_cast<std::uint8_t>(c.bus.sync_overflow);
@@ -39,13 +39,13 @@ sim::CanDriveServerConfig driveServerConfig(const config::RunConfig& c) {
 int serveDrives(const config::RunConfig& c, std::uint64_t max_syncs) {
   sim::CanDriveServerConfig sc = driveServerConfig(c);
   sc.max_syncs = max_syncs;
-  const std::unique_ptr<sim::SimulatedDrives> drives = makeSimulatedDrives(c.scenario, c.controller, true);
+  const std::unique_ptr<sim::SimulatedDrives> drives = makeSimulatedDrives(c.scenario(), c.controller, true);
   sim::CanDriveServer server(*drives, sc);  // throws naming the interface
 
   g_stop.store(false);
   void (*prev_int)(int) = std::signal(SIGINT, onStopSignal);
   void (*prev_term)(int) = std::signal(SIGTERM, onStopSignal);
-  std::printf("drives: serving scenario %s, 6 drives (", c.scenario.name.c_str());
+  std::printf("drives: serving scenario %s, 6 drives (", c.scenario_name.c_str());
   for (std::size_t j = 0; j < hal::kMaxDrives; ++j) {
     std::printf("%snode %u on %s", j == 0 ? "" : ", ", static_cast<unsigned>(sc.drives.nodes[j]),
                 sc.interfaces[sc.drives.interface[j]].name.c_str());
@@ -98,7 +98,7 @@ int serveDrives(const config::RunConfig& c, std::uint64_t max_syncs) {
   return ok ? 0 : 1;
 }
 
-int printBudget(const config::RunConfig& c) {
+int printBudget(const config::DeviceConfig& c) {
   if (c.bus.interfaces.empty()) {
     throw config::ConfigError(c.source_path + ": bus.interfaces: none declared; tdvdc budget needs the bus section's interfaces and drives");
   }

@@ -25,6 +25,6 @@ int serveDrives(const config::RunConfig& config, std::uint64_t max_syncs);
 
 // Prints hal::budget's table for the run file's interfaces; 0 when every one is feasible (ok,
 // warn, n/a), 1 otherwise.
-int printBudget(const config::RunConfig& config);
+int printBudget(const config::DeviceConfig& config);
 
 }  // namespace tdvdc::app

@@ -1,21 +1,21 @@
-// The firmware on its drives: the one place where a program or a test gets a control loop. It
-// builds, in this order,
+// The firmware on simulated drives, or on a run file's CAN drives: the one place where a host
+// program or a test gets a control loop. `tdvdc scenario`, `tdvdc run`, `tdvdc fault-matrix`,
+// `tdvdc tune`, `tdvdc-bench` and the tests all construct one of these; the device program builds
+// the same DeviceLoop (app/device/device_loop.hpp) on its SocketCAN drives. It builds, in order,
 //   1. the drive bus the configuration names (config::BusConfig: the in-process simulated drives
 //      on the scenario's plant, with the experiment's faults, as they are (codec none) or behind
-//      the CiA 402 codec (codec cia402: sim::Cia402LoopbackBus); or hal::SocketCanBus, CiA 402
-//      drives over SocketCAN, e.g. `tdvdc drives` serving the same simulated drives on a vcan),
-//   2. the firmware (fw::FirmwareAssembly) from the scenario's firmware configuration and path,
-//      told the bus's command latency,
-//   3. the loop joining them (hal::ControlLoop), started from the bus's first feedback (a
-//      simulated arm starts at the path's first IK solution plus the experiment's offset).
-// `tdvdc scenario`, `tdvdc run`, `tdvdc fault-matrix`, `tdvdc tune`, `tdvdc-bench` and the tests
-// all construct one of these; nothing else wires the parts.
+//      the CiA 402 codec (codec cia402: sim::Cia402LoopbackBus); or hal::SocketCanBus),
+//   2. the device loop on it: the firmware from the scenario's firmware configuration and path,
+//      with the monitor told the sensing of the bus and of the simulated plant, started from the
+//      bus's first feedback (a simulated arm starts at the path's first IK solution plus the
+//      experiment's offset).
 #pragma once
 
 #include <memory>
 #include <optional>
 
 #include "config/run_file.hpp"
+#include "device_loop.hpp"
 #include "config/scenario_file.hpp"
 #include "tdvdc/firmware/assembly.hpp"
 #include "tdvdc/firmware/cartesian_task.hpp"
@@ -29,43 +29,39 @@
 
 namespace tdvdc::app {
 
-struct LoopOptions {
-  fw::ControllerKind controller = fw::ControllerKind::kTdVdc;
+struct LoopOptions : DeviceLoopOptions {
+  // horizon_s 0: the experiment's duration.
   // The bus section of a run file (default: backend sim, codec none: the simulated drives).
   config::BusConfig bus{};
-  double horizon_s = 0.0;  // the feasibility tables' reach; 0: the experiment's duration
-  std::optional<fw::FaultHandling> fault_handling;  // overrides the configuration's
-  bool real_time = false;       // fw::AssemblyOptions::real_time
-  bool flight_recorder = false;  // with FaultHandling::kMonitor
   // The simulated drives time their plant integration on this clock (DriveBus::simulationStep_ns).
   fw::MonotonicClock* plant_step_clock = nullptr;
 };
 
-class FirmwareLoop {
+// The device loop (device_loop.hpp) on the drives a scenario and a bus section name: the
+// in-process simulated drives of the scenario's plant with the experiment's faults, as they are or
+// behind the CiA 402 codec (sim::Cia402LoopbackBus), or CiA 402 drives over SocketCAN (e.g.
+// `tdvdc drives` serving the same simulated drives on a vcan). The monitor is told the sensing of
+// the simulated plant too.
+class FirmwareLoop final : public DeviceLoop {
  public:
   // Set-up: throws std::invalid_argument (a controller the scenario does not list, ...) or
   // std::runtime_error (a bus that does not come up).
   FirmwareLoop(const config::Scenario& scenario, const LoopOptions& options);
-  ~FirmwareLoop();
-  FirmwareLoop(const FirmwareLoop&) = delete;
-  FirmwareLoop& operator=(const FirmwareLoop&) = delete;
+  ~FirmwareLoop() override;
 
-  [[nodiscard]] fw::FirmwareAssembly& firmware() noexcept { return *firmware_; }
-  [[nodiscard]] const fw::FirmwareAssembly& firmware() const noexcept { return *firmware_; }
-  [[nodiscard]] fw::ControlCycle& cycle() noexcept { return firmware_->cycle(); }
-  [[nodiscard]] hal::ControlLoop& loop() noexcept { return *loop_; }
-  [[nodiscard]] const hal::ControlLoop& loop() const noexcept { return *loop_; }
-  [[nodiscard]] hal::DriveBus& bus() noexcept { return *bus_; }
   // The simulated drives (ground truth for results), null on a real bus.
   [[nodiscard]] sim::SimulatedDrives* simulated() noexcept { return simulated_; }
   [[nodiscard]] const sim::SimulatedDrives* simulated() const noexcept { return simulated_; }
 
  private:
-  std::unique_ptr<sim::SimulatedDrives> owned_drives_;  // behind the codec bus (outlives bus_)
-  std::unique_ptr<hal::DriveBus> bus_;
+  struct Drives {
+    std::unique_ptr<hal::DriveBus> bus;
+    sim::SimulatedDrives* simulated = nullptr;
+  };
+  static Drives makeDrives(const config::Scenario& scenario, const LoopOptions& options);
+  FirmwareLoop(const config::Scenario& scenario, const LoopOptions& options, Drives drives);
+
   sim::SimulatedDrives* simulated_ = nullptr;
-  std::unique_ptr<fw::FirmwareAssembly> firmware_;
-  std::unique_ptr<hal::ControlLoop> loop_;
 };
 
 // The scenario's Cartesian task as fw::FirmwareAssembly builds it (the path, the task parameters at
@@ -86,8 +82,6 @@ std::unique_ptr<sim::SimulatedDrives> makeSimulatedDrives(const config::Scenario
 // The drive side's node-IDs, interfaces, scaling and bus-time mode (codec cia402, the drive
 // server) from a bus section and the control period (which bus.bus_time needs).
 sim::Cia402DriveConfig cia402DriveConfig(const config::BusConfig& bus, double period_s = 0.0);
-// The SocketCAN master's configuration from a bus section and the control period.
-hal::SocketCanConfig socketCanConfig(const config::BusConfig& bus, double period_s);
 
 // The controller named `name` (a key of the configuration); throws std::invalid_argument naming
 // the scenario for a name it does not list.

@@ -46,7 +46,7 @@
 #include "progress.hpp"
 #include "report.hpp"
 #include "robustness.hpp"
-#include "rt_run.hpp"
+#include "host_run.hpp"
 #include "check_config.hpp"
 #include "runner.hpp"
 #include "soak.hpp"
@@ -404,7 +404,7 @@ struct RunArgs {
 
 int runRun(const RunArgs& a, const CLI::App& c) {
   config::RunConfig rc = config::loadRunConfig(a.config);
-  warnTdeMargin(rc.scenario);
+  warnTdeMargin(rc.scenario());
   const bool backend_given = c.count("--backend") > 0, codec_given = c.count("--codec") > 0;
   if (backend_given || codec_given) {
     config::BusBackend backend = rc.bus.backend;
@@ -464,13 +464,13 @@ Command addDrives(CLI::App& top) {
 
 Command addBudget(CLI::App& top) {
   auto file = std::make_shared<std::string>();
-  CLI::App* c = top.add_subcommand("budget", "the CAN bus budget of a run file's interfaces");
-  c->footer("Exit 0 feasible, 1 an interface over 100 %, 2 bad input (docs/run_format.md).");
-  c->add_option("FILE", *file, "the run file")->type_name("")->required();
+  CLI::App* c = top.add_subcommand("budget", "the CAN bus budget of a device or run file's interfaces");
+  c->footer("Exit 0 feasible, 1 an interface over 100 %, 2 bad input (docs/device_format.md).");
+  c->add_option("FILE", *file, "the device file (or a run file)")->type_name("")->required();
   return {c, [file] {
             config::RunLoadOptions lo;
             lo.refuse_over_budget = false;  // the budget is what we print; over 100 % is exit 1, not a refusal
-            const config::RunConfig rc = config::loadRunConfig(*file, lo);
+            const config::DeviceConfig rc = config::loadDeviceOrRunConfig(*file, lo);
             try {
               return app::printBudget(rc);
             } catch (const std::exception& e) {

@@ -999,6 +999,9 @@ bool CanDriveServer::serve(const std::atomic<bool>& stop) {
 Cia402LoopbackBus::Cia402LoopbackBus(SimulatedDrives& drives, const Cia402DriveConfig& config)
     : drives_(drives), side_(config), scale_(makeScales(config)) {}
 
+Cia402LoopbackBus::Cia402LoopbackBus(std::unique_ptr<SimulatedDrives> drives, const Cia402DriveConfig& config)
+    : owned_(std::move(drives)), drives_(*owned_), side_(config), scale_(makeScales(config)) {}
+
 void Cia402LoopbackBus::receive(int n) noexcept {
   for (int i = 0; i < n; ++i) {
     const c4::CanFrame& f = frames_[static_cast<std::size_t>(i)].frame;

@@ -3,27 +3,34 @@
 #   1. `systemd-analyze verify` accepts tdvdc.service and an instance of tdvdc-can@.service without
 #      a single message. It exits 0 on an unknown key or a value it cannot parse (it only warns and
 #      ignores the line), so any output at all fails here, and so does a non-zero exit status.
-#   2. tdvdc.service's ExecStart command line is one the program accepts: the line is taken from the
-#      unit as it is, with the built binary for /usr/local/bin/tdvdc, RUN_FILE for
-#      /etc/tdvdc/run.yaml plus `--backend sim --simulated-cycles 200` (the in-process drives behind
-#      the CAN codec, no real-time set-up), LOGS_DIRECTORY and the working directory in WORK_DIR.
-#      It must exit 0, print the run's report and write exactly one telemetry-<start>.tdlog.
-# usage: check_systemd_units.sh TOOLCHAIN_DIR TDVDC_BINARY RUN_FILE WORK_DIR
+#   2. tdvdc.service's ExecStart command line is one the device program accepts: the line is taken
+#      from the unit as it is. `tdvdcd --check DEVICE_FILE` accepts the box's example device file;
+#      the line itself, with the built tdvdcd, parses (its refusal is of the missing
+#      /etc/tdvdc/device.yaml, exit 2, not of an option); and the same line run in process, with
+#      `tdvdc run --config RUN_FILE --backend sim --simulated-cycles 200` for `tdvdcd DEVICE_FILE`
+#      (RUN_FILE: the device file with a simulated plant; no CAN here, no real-time set-up), with
+#      LOGS_DIRECTORY and the working directory in WORK_DIR, must exit 0, print the run's report
+#      and write exactly one telemetry-<start>.tdlog. The line on real drives over vcan:
+#      hil_service_sandbox.
+# usage: check_systemd_units.sh TOOLCHAIN_DIR TDVDC_BINARY TDVDCD_BINARY DEVICE_FILE RUN_FILE WORK_DIR
 # Fails (never skips) when systemd-analyze is missing.
 set -uo pipefail
 me=check_systemd_units
-[ $# -eq 4 ] || { echo "usage: $me TOOLCHAIN_DIR TDVDC_BINARY RUN_FILE WORK_DIR" >&2; exit 2; }
-toolchain=$1 tdvdc=$2 run_file=$3 work=$4
+[ $# -eq 6 ] || { echo "usage: $me TOOLCHAIN_DIR TDVDC_BINARY TDVDCD_BINARY DEVICE_FILE RUN_FILE WORK_DIR" >&2; exit 2; }
+toolchain=$1 tdvdc=$2 tdvdcd=$3 device_file=$4 run_file=$5 work=$6
 fail() { echo "$me: FAIL: $*" >&2; exit 1; }
 
 command -v systemd-analyze >/dev/null 2>&1 ||
   fail "systemd-analyze not found on PATH (Debian package systemd; toolchain/bootstrap.sh installs it)"
 [ -x "$tdvdc" ] || fail "no executable tdvdc at $tdvdc (build the target tdvdc first)"
+[ -x "$tdvdcd" ] || fail "no executable tdvdcd at $tdvdcd (build the target tdvdcd first)"
+[ -f "$device_file" ] || fail "no device file $device_file"
 [ -f "$run_file" ] || fail "no run file $run_file"
 
 rm -rf "$work" && mkdir -p "$work/units" "$work/logs" "$work/state" || fail "cannot create $work"
 # Absolute: the service's command runs in another working directory.
-tdvdc=$(realpath "$tdvdc") run_file=$(realpath "$run_file") work=$(realpath "$work")
+tdvdc=$(realpath "$tdvdc") tdvdcd=$(realpath "$tdvdcd") device_file=$(realpath "$device_file")
+run_file=$(realpath "$run_file") work=$(realpath "$work")
 cp "$toolchain/tdvdc.service" "$toolchain/tdvdc-can@.service" "$work/units/" || fail "cannot copy the units"
 # A template is verified through an instance: tdvdc-can@can0.service, which tdvdc.service requires.
 ln -s "tdvdc-can@.service" "$work/units/tdvdc-can@can0.service"
@@ -36,7 +43,7 @@ rc=$?
 [ -z "$out" ] || fail "systemd-analyze verify printed the messages above (it ignores what it warns about)"
 echo "ok: no message"
 
-echo "== tdvdc.service's ExecStart, run with the built tdvdc"
+echo "== tdvdc.service's ExecStart, with the built tdvdcd"
 line=$(grep -E '^ExecStart=' "$toolchain/tdvdc.service")
 [ "$(printf '%s\n' "$line" | wc -l)" -eq 1 ] || fail "expected exactly one ExecStart= line, got: $line"
 case $line in
@@ -46,11 +53,19 @@ esac
 cmd=${line#"ExecStart=/bin/sh -c '"}
 cmd=${cmd%"'"}
 cmd=${cmd//%%/%}  # systemd's specifier escape: %% is a literal %
-for word in /usr/local/bin/tdvdc /etc/tdvdc/run.yaml '$LOGS_DIRECTORY'; do
+for word in '/usr/local/bin/tdvdcd /etc/tdvdc/device.yaml' '$LOGS_DIRECTORY'; do
   case $cmd in *"$word"*) ;; *) fail "ExecStart no longer mentions $word: $cmd" ;; esac
 done
-cmd=${cmd//\/usr\/local\/bin\/tdvdc/\"\$TDVDC\"}
-cmd=${cmd//\/etc\/tdvdc\/run.yaml/\"\$RUN_FILE\" --backend sim --simulated-cycles 200}
+"$tdvdcd" --check "$device_file" >"$work/check.log" 2>&1 || fail "tdvdcd --check $device_file: $(cat "$work/check.log")"
+echo "ok: tdvdcd --check accepts ${device_file##*/}"
+parse=${cmd//\/usr\/local\/bin\/tdvdcd \/etc\/tdvdc\/device.yaml/\"\$TDVDCD\" \"\$WORK\/no-device.yaml\"}
+out=$(cd "$work/state" && TDVDCD=$tdvdcd WORK=$work LOGS_DIRECTORY=$work/logs /bin/sh -c "$parse" 2>&1)
+rc=$?
+[ $rc -eq 2 ] && printf '%s\n' "$out" | grep -q 'no-device.yaml: cannot open file' ||
+  fail "tdvdcd did not take the unit's command line up to its device file (exit $rc): $out"
+[ -z "$(find "$work/logs" -type f -print -quit)" ] || fail "tdvdcd wrote a log although its device file was refused"
+echo "ok: the line parses; a missing device file is refused: $out"
+cmd=${cmd//\/usr\/local\/bin\/tdvdcd \/etc\/tdvdc\/device.yaml/\"\$TDVDC\" run --config \"\$RUN_FILE\" --backend sim --simulated-cycles 200}
 echo "sh -c: $cmd"
 log=$(cd "$work/state" && TDVDC=$tdvdc RUN_FILE=$run_file LOGS_DIRECTORY=$work/logs /bin/sh -c "$cmd" 2>&1)
 rc=$?

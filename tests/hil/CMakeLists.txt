@@ -54,8 +54,16 @@ set_tests_properties(hil_bus_budget_canbusload PROPERTIES LABELS "hil;${_hil_san
 # ~2.3-2.5 ms per cycle under UML, ~55 s in the guest (80000 cycles: see docs/socketcan.md).
 add_test(NAME hil_run_over_vcan
          COMMAND ${TDVDC_HIL_RUN} --timeout 500 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan.sh $<TARGET_FILE:tdvdc>
-                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan 21000)
+                 $<TARGET_FILE:tdvdcd> ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan 21000)
 set_tests_properties(hil_run_over_vcan PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 560 RESOURCE_LOCK tdvdc_hil_vcan)
+
+# The device program until it is stopped: the box's example device file moved onto vcan0..2,
+# tdvdcd against `tdvdc drives`, SIGTERM, then exit 0 with the arm latched at rest
+# (tests/hil/check_tdvdcd_sigterm.sh).
+add_test(NAME hil_tdvdcd_sigterm
+         COMMAND ${TDVDC_HIL_RUN} --vcan 3 --timeout 260 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_tdvdcd_sigterm.sh $<TARGET_FILE:tdvdc>
+                 $<TARGET_FILE:tdvdcd> ${TDVDC_DATA_DIR}/runs/ur10_can_1khz.yaml ${CMAKE_CURRENT_BINARY_DIR}/tdvdcd_sigterm)
+set_tests_properties(hil_tdvdcd_sigterm PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 300 RESOURCE_LOCK tdvdc_hil_vcan)
 
 # `tdvdc decode` of a captured run: candump on vcan0 while `tdvdc run` talks to `tdvdc drives`
 # (lockstep), then the decoded TPDO positions / torques must equal the telemetry's q / tau_meas and
@@ -144,7 +152,7 @@ target_link_libraries(bus_time_check PRIVATE tdvdc_app tdvdc_warnings)
 # 5000 lockstep cycles byte-identical to the in-process codec run (~25 s in the guest).
 add_test(NAME hil_run_over_vcan2
          COMMAND ${TDVDC_HIL_RUN} --vcan 2 --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan.sh $<TARGET_FILE:tdvdc>
-                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan2.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan2 5000)
+                 $<TARGET_FILE:tdvdcd> ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan2.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan2 5000)
 set_tests_properties(hil_run_over_vcan2 PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)
 # hil_fault_parity: the kinds x joints 4-6, faults at 0.1 s (cycle 1000), each run 10 cycles past
 # its first confirmed fault (at most 300 past the fault): ~32 runs of ~1000 cycles over vcan.
@@ -171,5 +179,5 @@ set_tests_properties(hil_master_heartbeat PROPERTIES LABELS "hil;${_hil_san_labe
 # (sync_overflow 240) with 0 sync_counter_errors.
 add_test(NAME hil_run_over_vcan_fd
          COMMAND ${TDVDC_HIL_RUN} --timeout 300 -- ${CMAKE_CURRENT_SOURCE_DIR}/check_run_over_vcan_fd.sh $<TARGET_FILE:tdvdc>
-                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan_fd.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan_fd 21000)
+                 $<TARGET_FILE:tdvdcd> ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan_fd.yaml ${CMAKE_CURRENT_BINARY_DIR}/run_over_vcan_fd 21000)
 set_tests_properties(hil_run_over_vcan_fd PROPERTIES LABELS "hil;${_hil_san_label}" TIMEOUT 340 RESOURCE_LOCK tdvdc_hil_vcan)

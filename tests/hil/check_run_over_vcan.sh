@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
-# HIL (ctest hil_run_over_vcan, under run_on_vcan.sh): `tdvdc run` over a real vcan against
-# `tdvdc drives` in another process, lockstep, must write the same telemetry CSV, byte for byte,
-# as the in-process run of the same run file behind the same codec (--backend sim: codec cia402,
-# sim::Cia402LoopbackBus). Also printed, not asserted: how far the codec round trip moves the
-# results from the raw in-process run (--codec none). docs/socketcan.md, "tdvdc run over vcan".
+# HIL (ctest hil_run_over_vcan, under run_on_vcan.sh): the device program `tdvdcd` on the run
+# file's device file, over a real vcan against `tdvdc drives` in another process, lockstep, in
+# simulated time (--simulated-cycles), must write the same telemetry CSV, byte for byte, as the
+# host's in-process run of the run file behind the same codec (`tdvdc run --backend sim`: codec
+# cia402, sim::Cia402LoopbackBus). Also printed, not asserted: how far the codec round trip moves
+# the results from the raw in-process run (--codec none). docs/socketcan.md, "tdvdc run over vcan".
+# TDVDCD may be a command with words (e.g. "qemu-aarch64 build-cross/bin/tdvdcd").
 #
-# usage: check_run_over_vcan.sh TDVDC RUNFILE OUTDIR CYCLES
+# usage: check_run_over_vcan.sh TDVDC TDVDCD RUNFILE OUTDIR CYCLES
 set -uo pipefail
-[ $# -eq 4 ] || { echo "usage: $0 TDVDC RUNFILE OUTDIR CYCLES" >&2; exit 2; }
-tdvdc=$1 run=$2 out=$3 n=$4
+[ $# -eq 5 ] || { echo "usage: $0 TDVDC TDVDCD RUNFILE OUTDIR CYCLES" >&2; exit 2; }
+tdvdc=$1 tdvdcd=$2 run=$3 out=$4 n=$5
 me=check_run_over_vcan
+device=$(sed -n 's/^device: *\([^ #]*\).*/\1/p' "$run")
+[ -n "$device" ] || { echo "$me: FAILED: $run names no device file (key device)"; exit 1; }
+case $device in /*) ;; *) device=$(dirname "$run")/$device ;; esac
 mkdir -p "$out" || exit 1
 rm -f "$out"/can.csv "$out"/codec.csv "$out"/raw.csv "$out"/*.log
 now() { date +%s.%N; }
@@ -26,7 +31,8 @@ done
 grep -q '^drives: serving' "$out/drives.log" || { echo "$me: FAILED: tdvdc drives not serving after 20 s"; kill "$dpid"; exit 1; }
 
 t0=$(now)
-"$tdvdc" run --config "$run" --simulated-cycles "$n" --csv "$out/can.csv" --tdlog '' >"$out/run_can.log" 2>&1
+# shellcheck disable=SC2086 # TDVDCD may carry an emulator
+$tdvdcd "$device" --simulated-cycles "$n" --csv "$out/can.csv" --tdlog '' >"$out/run_can.log" 2>&1
 rc=$?
 t1=$(now)
 # The master's NMT stop (SocketCanBus's destructor) ends the server; give it 10 s.
@@ -35,7 +41,7 @@ if kill -0 "$dpid" 2>/dev/null; then
   echo "$me: FAILED: tdvdc drives still running 10 s after the run ended (no NMT stop?)"; kill "$dpid"; wait "$dpid"; cat "$out/drives.log"; exit 1
 fi
 wait "$dpid"; drc=$?
-echo "--- tdvdc run over vcan0 (socketcan, lockstep): exit $rc, $(dt "$t0" "$t1") s wall for $n cycles"
+echo "--- tdvdcd over vcan0 (socketcan, lockstep): exit $rc, $(dt "$t0" "$t1") s wall for $n cycles"
 grep -E '^(cycles|modes|faults|  [a-z_]+ \(0x|safe stop|run complete)' "$out/run_can.log"
 echo "--- tdvdc drives: exit $drc"
 cat "$out/drives.log"

@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
   }
 
   const config::RunConfig base = config::loadRunConfig(run_file);
-  const double period_s = base.scenario.firmware.period_s;
+  const double period_s = base.firmware.period_s;
   std::vector<Case> cases;
   for (const std::string& name : kinds) {
     const sim::FaultKind kind = kindOf(name);
@@ -158,8 +158,8 @@ int main(int argc, char** argv) {
   const long fault_cycle = static_cast<long>(std::llround(at_s / period_s));
   std::printf("fault_parity: %s, scenario %s, %zu cases, fault at %.3f s (cycle %ld), runs end %ld cycles after the first "
               "confirmed fault (at most %ld after the fault); detector d %s\n",
-              run_file.c_str(), base.scenario.name.c_str(), cases.size(), at_s, fault_cycle, after, max_after,
-              detector_d || base.scenario.firmware.monitor.actuator_effectiveness ? "on" : "off (the scenario's)");
+              run_file.c_str(), base.scenario_name.c_str(), cases.size(), at_s, fault_cycle, after, max_after,
+              detector_d || base.firmware.monitor.actuator_effectiveness ? "on" : "off (the scenario's)");
   std::fflush(stdout);
 
   struct Row {
@@ -175,14 +175,14 @@ int main(int argc, char** argv) {
     Row r;
     r.c = k;
     config::RunConfig c = base;
-    if (detector_d) c.scenario.firmware.monitor.actuator_effectiveness = true;  // detector d with its probe
+    if (detector_d) c.firmware.monitor.actuator_effectiveness = true;  // detector d with its probe
     sim::FaultSpec f;
     f.joint = k.joint;
     f.kind = k.kind;
     f.at_s = at_s;
     if (k.kind == sim::FaultKind::kTorqueCapped) f.torque_fraction = 0.3;
     if (k.kind == sim::FaultKind::kEmcy) f.error_code = 0x2310;  // CiA 402: continuous over-current
-    c.scenario.experiment.faults = {f};
+    c.faults = {f};
     const long limit = fault_cycle + (k.kind == sim::FaultKind::kHeartbeatStop ? max_after_heartbeat : max_after);
     const bool bus_only = sim::isBusOnly(k.kind);
     long n_bus = limit;

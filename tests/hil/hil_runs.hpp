@@ -17,7 +17,7 @@
 #include "config/run_file.hpp"
 #include "drives_cmd.hpp"
 #include "firmware_loop.hpp"
-#include "rt_run.hpp"
+#include "host_run.hpp"
 #include "tdvdc/firmware/fault_codes.hpp"
 #include "tdvdc/firmware/mode_machine.hpp"
 #include "tdvdc/hal/sim_clock.hpp"
@@ -82,7 +82,7 @@ inline Outcome runCase(const config::RunConfig& c, long limit, long after,
     ro.lossless = false;  // no telemetry threads: nothing to wait for
     ro.telemetry_files = false;
     ro.flight_recorder_files = false;
-    app::RtRun run(c, clock, ro);
+    app::HostRtRun run(c, clock, ro);
     fw::Mode mode = run.rtCycle().control().mode();
     o.modes.push_back(std::string(fw::modeName(mode)) + "@0");
     o.mode_steps.emplace_back(fw::modeName(mode), 0);
@@ -131,7 +131,7 @@ inline Outcome runOverBus(const config::RunConfig& c, long limit, long after,
   std::unique_ptr<sim::SimulatedDrives> drives;
   std::unique_ptr<sim::CanDriveServer> server;
   try {
-    drives = app::makeSimulatedDrives(c.scenario, c.controller, true);
+    drives = app::makeSimulatedDrives(c.scenario(), c.controller, true);
     server = std::make_unique<sim::CanDriveServer>(*drives, app::driveServerConfig(c));
   } catch (const std::exception& e) {
     o.error = std::string("drive server: ") + e.what();

@@ -45,7 +45,9 @@ enum class Severity : std::uint8_t { kWarning = 0, kHard = 1 };
   X(kDriveNotEnabled, 0x207, kDrive, kHard, "a",                                                            \
     "the drive is not in operation enabled although commanded, with no fault bit, beyond the enable timeout") \
   X(kTaskInfeasible, 0x301, kEstimator, kHard, "-", "the active joints can no longer hold the Cartesian task") \
-  X(kConsecutiveOverruns, 0x403, kLimits, kHard, "-", "K consecutive control cycles overran")
+  X(kConsecutiveOverruns, 0x403, kLimits, kHard, "-", "K consecutive control cycles overran")                 \
+  X(kStopRequested, 0x404, kLimits, kHard, "-",                                                              \
+    "the program was asked to stop (SIGTERM / SIGINT): the arm is brought to rest and latched, then it exits")
 
 enum class FaultCode : std::uint16_t {
 #define TDVDC_FAULT_ENUM(name, number, group, severity, detector, description) name = number,

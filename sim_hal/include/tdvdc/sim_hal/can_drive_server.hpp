@@ -16,6 +16,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -381,6 +382,8 @@ class CanDriveServer {
 class Cia402LoopbackBus final : public hal::DriveBus {
  public:
   Cia402LoopbackBus(SimulatedDrives& drives, const Cia402DriveConfig& config);
+  // The same, owning the drives (a loop that owns its bus owns them with it).
+  Cia402LoopbackBus(std::unique_ptr<SimulatedDrives> drives, const Cia402DriveConfig& config);
   void start(hal::BusFeedback& first) override;
   [[nodiscard]] int numDrives() const noexcept override { return hal::kMaxDrives; }
   [[nodiscard]] double periodSeconds() const noexcept override { return drives_.periodSeconds(); }
@@ -394,6 +397,7 @@ class Cia402LoopbackBus final : public hal::DriveBus {
   // Decodes the drive side's frames into published_ (got1_ / got2_ per drive).
   void receive(int n) noexcept;
 
+  std::unique_ptr<SimulatedDrives> owned_;  // null when the caller owns the drives
   SimulatedDrives& drives_;
   Cia402DriveSide side_;
   std::array<hal::cia402::DriveScale, hal::kMaxDrives> scale_;

@@ -10,6 +10,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <thread>
@@ -27,30 +28,53 @@ namespace tdvdc::app {
 
 namespace {
 
-std::atomic<fw::Executive*> g_interruptible{nullptr};
-extern "C" void onInterrupt(int) {
+std::atomic<RtCycle*> g_interruptible{nullptr};
+extern "C" void tdvdcRunStopSignal(int) {
   // A lock-free atomic load and store: async-signal-safe.
-  if (fw::Executive* e = g_interruptible.load()) e->requestStop();
+  if (RtCycle* c = g_interruptible.load()) c->requestStop();
 }
+
+// SIGTERM and SIGINT ask `cycle` for a controlled stop while this lives (the previous handlers
+// come back after).
+class StopOnSignals {
+ public:
+  explicit StopOnSignals(RtCycle& cycle) {
+    g_interruptible.store(&cycle);
+    previous_int_ = std::signal(SIGINT, tdvdcRunStopSignal);
+    previous_term_ = std::signal(SIGTERM, tdvdcRunStopSignal);
+  }
+  ~StopOnSignals() {
+    std::signal(SIGINT, previous_int_ == SIG_ERR ? SIG_DFL : previous_int_);
+    std::signal(SIGTERM, previous_term_ == SIG_ERR ? SIG_DFL : previous_term_);
+    g_interruptible.store(nullptr);
+  }
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+
+ private:
+  void (*previous_int_)(int) = SIG_DFL;
+  void (*previous_term_)(int) = SIG_DFL;
+};
 
 }  // namespace
 
-RtRun::RtRun(const config::RunConfig& config, fw::MonotonicClock& clock, RtRunOptions options)
+double stopDeadline_s(const fw::FirmwareConfig& f) { return 2.0 * (f.modes.max_stop_time_s + f.modes.brake_hold_s); }
+
+RtRun::RtRun(const config::DeviceConfig& config, const LoopFactory& make_loop, fw::MonotonicClock& clock, RtRunOptions options)
     : config_(config), options_(options) {
   // The executive always detects: fault monitor + mode machine (the scenario's fault_handling
   // known_instant is a simulated-time device of `tdvdc scenario`).
-  LoopOptions lo;
+  DeviceLoopOptions lo;
   lo.controller = config_.controller;
-  lo.bus = config_.bus;
-  lo.horizon_s = config_.duration_s;
   lo.fault_handling = fw::FaultHandling::kMonitor;
   lo.real_time = true;
   lo.flight_recorder = true;
-  lo.plant_step_clock = &clock;
-  loop_ = std::make_unique<FirmwareLoop>(config_.scenario, lo);
+  lo.defer_start = true;
   ring_ = std::make_unique<fw::TelemetryRing>();
+  loop_ = make_loop(lo, clock);
+  if (!loop_) throw std::logic_error("RtRun: the loop factory built no loop");
   rt_cycle_ = std::make_unique<RtCycle>(loop_->loop(), clock, ring_.get());
-  executive_ = std::make_unique<fw::Executive>(config_.scenario.firmware.executive, clock, *rt_cycle_);
+  executive_ = std::make_unique<fw::Executive>(config_.firmware.executive, clock, *rt_cycle_);
   rt_cycle_->start();
   if (options_.keep_wakeup_samples > 0) {
     wakeup_samples_ns_.assign(options_.keep_wakeup_samples, 0);
@@ -82,14 +106,30 @@ void RtRun::startThreads() {
   }
 }
 
+void RtRun::startBus() {
+  if (!loop_->started()) loop_->start();
+}
+
 void RtRun::runCycles(std::uint64_t n) {
+  startBus();
   fw::Executive& exec = *executive_;
   const fw::TelemetryRing& ring = *ring_;
   const fw::FlightRecorder& recorder = *loop_->firmware().flightRecorder();
   const bool drained = logger_ != nullptr;
   const auto t0 = std::chrono::steady_clock::now();
+  RtCycle& rc = *rt_cycle_;
+  const auto stop_cycles = static_cast<std::uint64_t>(std::ceil(stopDeadline_s(config_.firmware) / config_.firmware.period_s));
   for (std::uint64_t i = 0; i < n && !exec.stopRequested(); ++i) {
     exec.runOnce();
+    if (rc.stopRequested()) {
+      if (rc.stopDone()) break;
+      // A stop that does not latch in time: every drive off, then out (the drives' own brakes).
+      if (rc.stopRaisedCycle() != kNever && exec.stats().cycles > rc.stopRaisedCycle() + stop_cycles) {
+        rc.trip();
+        exec.runOnce();
+        break;
+      }
+    }
     if (!options_.lossless) continue;
     while ((drained && ring.size_approx() + 1 >= fw::TelemetryRing::capacity()) ||
            (flight_writer_ != nullptr && recorder.frozen())) {
@@ -110,9 +150,9 @@ RtRunSummary RtRun::finish() {
 
   RtRunSummary r;
   r.run_name = std::filesystem::path(config_.source_path).stem().string();
-  r.scenario = config_.scenario.name;
+  r.scenario = config_.name;
   r.controller = fw::controllerName(config_.controller);
-  r.period_s = config_.scenario.firmware.period_s;
+  r.period_s = config_.firmware.period_s;
   r.wall_s = wall_s_;
   const fw::ExecutiveStats& es = executive_->stats();
   r.cycles = es.cycles;
@@ -145,6 +185,9 @@ RtRunSummary RtRun::finish() {
   r.safe_stop_cycle = rt_cycle_->safeStopCycle();
   if (r.safe_stop_cycle != kNever) r.safe_stop_cause = fw::faultName(rt_cycle_->safeStopCause());
   r.drives_off_cycle = rt_cycle_->drivesOffSinceCycle();
+  r.stop_requested = rt_cycle_->stopRequested();
+  r.stop_raised_cycle = rt_cycle_->stopRaisedCycle();
+  r.stopped_at_rest = rt_cycle_->stopDone();
   r.watchdog_tripped = rt_cycle_->drivesOff();
   if (flight_writer_) {
     for (const auto& f : flight_writer_->files()) r.flight_files.push_back(f.string());
@@ -153,18 +196,18 @@ RtRunSummary RtRun::finish() {
   return r;
 }
 
-RtRunSummary runRealtime(const config::RunConfig& config, const RealtimeOptions& options) {
+RtRunSummary runRealtime(const config::DeviceConfig& config, const LoopFactory& make_loop, const RealtimeOptions& options) {
   if (options.run.lossless) throw std::invalid_argument("runRealtime: lossless would stall the wall-clock loop");
   hal::PosixClock clock;
-  RtRun run(config, clock, options.run);
+  RtRun run(config, make_loop, clock, options.run);
   // Threads first, at normal priority: a thread inherits its creator's SCHED_FIFO.
   run.startThreads();
   hal::WatchdogThreadOptions wo;
   // Above the loop, so a runaway SCHED_FIFO loop cannot starve its own watchdog.
-  if (config.scenario.firmware.rt.fifo_priority > 0) wo.fifo_priority = std::min(99, config.scenario.firmware.rt.fifo_priority + 1);
+  if (config.firmware.rt.fifo_priority > 0) wo.fifo_priority = std::min(99, config.firmware.rt.fifo_priority + 1);
   // Off the loop's CPU when the loop is pinned (and another CPU is allowed): on the same CPU the
   // watchdog, being above the loop, would preempt it every period.
-  const int loop_cpu = config.scenario.firmware.rt.cpu;
+  const int loop_cpu = config.firmware.rt.cpu;
   if (loop_cpu >= 0) {
     cpu_set_t allowed;
     CPU_ZERO(&allowed);
@@ -174,29 +217,27 @@ RtRunSummary runRealtime(const config::RunConfig& config, const RealtimeOptions&
       }
     }
   }
-  hal::WatchdogThread watchdog(config.scenario.firmware.executive, run.executive().heartbeat(), run.rtCycle(), wo);
+  hal::WatchdogThread watchdog(config.firmware.executive, run.executive().heartbeat(), run.rtCycle(), wo);
 
   hal::RtSetupOptions ro;
-  ro.enforce = config.scenario.firmware.rt.enforce;
-  ro.lock_memory = config.scenario.firmware.rt.lock_memory;
-  ro.fifo_priority = config.scenario.firmware.rt.fifo_priority;
-  ro.cpu = config.scenario.firmware.rt.cpu;
+  ro.enforce = config.firmware.rt.enforce;
+  ro.lock_memory = config.firmware.rt.lock_memory;
+  ro.fifo_priority = config.firmware.rt.fifo_priority;
+  ro.cpu = config.firmware.rt.cpu;
   const hal::RtSetupReport report = hal::applyRtSetup(ro);  // enforce: throws, ~RtRun stops the threads
   if (options.print_setup) {
-    std::printf("real-time set-up (%s):\n%s", config.scenario.firmware.rt.enforce ? "enforce" : "permissive", hal::describe(report).c_str());
+    std::printf("real-time set-up (%s):\n%s", config.firmware.rt.enforce ? "enforce" : "permissive", hal::describe(report).c_str());
     std::fflush(stdout);
   }
   std::optional<CpuDmaLatencyHold> dma;
   if (options.hold_cpu_dma_latency) dma.emplace(0);
 
+  run.startBus();  // after every set-up step: from NMT start on, SYNC and heartbeat never pause
   if (options.watchdog) watchdog.start();
-  g_interruptible.store(&run.executive());
-  void (*previous)(int) = std::signal(SIGINT, onInterrupt);
-  const std::uint64_t cycles = options.cycles > 0 ? options.cycles
-                                                  : static_cast<std::uint64_t>(std::llround(config.duration_s / config.scenario.firmware.period_s));
-  run.runCycles(cycles);
-  std::signal(SIGINT, previous == SIG_ERR ? SIG_DFL : previous);
-  g_interruptible.store(nullptr);
+  {
+    const StopOnSignals signals(run.rtCycle());
+    run.runCycles(options.cycles > 0 ? options.cycles : std::numeric_limits<std::uint64_t>::max());
+  }
   watchdog.stop();
   const std::string dma_text = !dma ? "not requested" : dma->held() ? "held at 0 us" : dma->error();
   dma.reset();
@@ -234,13 +275,16 @@ RtRunSummary runRealtime(const config::RunConfig& config, const RealtimeOptions&
   return r;
 }
 
-RtRunSummary runSimulated(const config::RunConfig& config, std::uint64_t cycles) {
+RtRunSummary runSimulated(const config::DeviceConfig& config, const LoopFactory& make_loop, std::uint64_t cycles) {
   hal::SimClock clock;
   RtRunOptions o;
   o.lossless = true;
-  RtRun run(config, clock, o);
+  RtRun run(config, make_loop, clock, o);
   run.startThreads();
-  run.runCycles(cycles);
+  {
+    const StopOnSignals signals(run.rtCycle());
+    run.runCycles(cycles);
+  }
   return run.finish();
 }
 
@@ -317,6 +361,15 @@ std::string formatSummary(const RtRunSummary& r) {
     std::snprintf(b, sizeof b, "safe stop: none\n");
   }
   out += b;
+  if (r.stop_requested) {
+    if (r.stop_raised_cycle == kNever) {
+      std::snprintf(b, sizeof b, "stop requested: after the last cycle\n");
+    } else {
+      std::snprintf(b, sizeof b, "stop requested: raised in cycle %llu; %s\n", static_cast<unsigned long long>(r.stop_raised_cycle),
+                    r.stopped_at_rest ? "the arm latched at rest" : "NOT at rest in time: every drive switched off");
+    }
+    out += b;
+  }
   if (r.wall_clock) {
     if (r.watchdog_tripped && r.drives_off_cycle != kNever) {
       std::snprintf(b, sizeof b, "watchdog: TRIPPED; zero torque + disable + brake from cycle %llu\n",

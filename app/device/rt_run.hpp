@@ -1,17 +1,19 @@
-// `tdvdc run`: the controller at wall-clock rate through the executive, against the in-process
-// simulated drives (docs/run_format.md, docs/executive.md). Everything the run needs is built
-// and allocated by the RtRun constructor; the real-time part is runCycles().
+// The device loop at wall-clock rate through the executive, with its non-real-time threads: what
+// `tdvdcd` runs on a box and `tdvdc run` runs on the host (docs/executive.md). Everything the run
+// needs is built and allocated by the RtRun constructor; the real-time part is runCycles().
 //
 //   RT thread (this one)                    non-RT threads
 //   fw::Executive -> RtCycle (rt_cycle.hpp) TelemetryLogger: ring -> CSV / tdlog, progress
-//     the FirmwareLoop (firmware_loop.hpp): FlightRecorderWriter: flight_<n>.csv on a fault
+//     the DeviceLoop (device_loop.hpp):     FlightRecorderWriter: flight_<n>.csv on a fault
 //     the firmware's ControlCycle, the bus hal::WatchdogThread: heartbeat -> RtCycle::trip()
-//     (the simulated drives: plant in write) (wall clock only)
+//     (simulated drives: plant in write)    (wall clock only)
 //
-// The same RtRun runs in simulated time on a hal::SimClock (runSimulated: tests, the
-// release-vs-debug comparison): there nothing is real-time, so runCycles() waits BETWEEN cycles
-// while the ring is nearly full or a frozen flight recorder is waiting for its writer; every
-// record is logged and the logs are bitwise reproducible. The cycle itself never waits.
+// The loop's drives come from a factory: the SocketCAN master on a box (makeDeviceBus), simulated
+// drives or a run file's CAN drives on the host (app/src/host_run.hpp).
+// The same RtRun runs in simulated time on a hal::SimClock (tests, the release-vs-debug
+// comparison): there nothing is real-time, so runCycles() waits BETWEEN cycles while the ring is
+// nearly full or a frozen flight recorder is waiting for its writer; every record is logged and the
+// logs are bitwise reproducible. The cycle itself never waits.
 #pragma once
 
 #include <array>
@@ -20,8 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "config/run_file.hpp"
-#include "firmware_loop.hpp"
+#include <functional>
+
+#include "config/device_file.hpp"
+#include "device_loop.hpp"
 #include "rt_cycle.hpp"
 #include "tdvdc/firmware/executive.hpp"
 
@@ -44,8 +48,8 @@ struct RtRunOptions {
 };
 
 struct RtRunSummary {
-  std::string run_name;  // the run file's stem
-  std::string scenario;
+  std::string run_name;  // the run or device file's stem
+  std::string scenario;  // the configuration's name (a device's, or a run file's scenario)
   std::string controller;
   bool wall_clock = false;
   double period_s = 0.0;
@@ -77,6 +81,10 @@ struct RtRunSummary {
   std::uint64_t faults_raised = 0;
   std::uint64_t safe_stop_cycle = kNever;
   std::string safe_stop_cause = "none";
+  // a stop asked of the program (SIGTERM / SIGINT on the wall clock)
+  bool stop_requested = false;
+  std::uint64_t stop_raised_cycle = kNever;
+  bool stopped_at_rest = false;  // latched at rest within stopDeadline_s of the request
   // watchdog (wall clock only)
   bool watchdog_tripped = false;
   std::string watchdog_scheduling;  // its priority and CPUs, and whether they were granted
@@ -86,17 +94,33 @@ struct RtRunSummary {
   std::string flight_error;
 };
 
+// Builds the started device loop of a run: the drives, the firmware on them (options as RtRun
+// sets them: the configuration's controller, the monitor, real-time, the flight recorder; the
+// factory sets the horizon), timing a simulated plant on `clock`.
+using LoopFactory = std::function<std::unique_ptr<DeviceLoop>(const DeviceLoopOptions& options, fw::MonotonicClock& clock)>;
+
+// How long a stop asked of the program may take to latch at rest: the stop ramp, the brakes'
+// hand-over and as long again for the tracking lag.
+[[nodiscard]] double stopDeadline_s(const fw::FirmwareConfig& firmware);
+
 class RtRun {
  public:
   // Builds and allocates everything on `clock` (not started). Throws on a bad configuration.
-  RtRun(const config::RunConfig& config, fw::MonotonicClock& clock, RtRunOptions options = {});
-  ~RtRun();
+  RtRun(const config::DeviceConfig& config, const LoopFactory& make_loop, fw::MonotonicClock& clock, RtRunOptions options = {});
+  virtual ~RtRun();
   RtRun(const RtRun&) = delete;
   RtRun& operator=(const RtRun&) = delete;
 
   // Starts the logger and the flight-recorder writer threads (opens the files; may throw).
   void startThreads();
-  // The real-time part, on the calling thread: n cycles (fewer if a stop is requested).
+  // Brings the drives up (DeviceLoop::start: boot-up, NMT start, the first feedback); may throw.
+  // The constructor builds the loop without starting it, so that everything a run sets up
+  // (threads, memory lock, priorities) comes before: from here on the drives expect SYNC and the
+  // master's heartbeat every period. runCycles() starts it if nobody has.
+  void startBus();
+  // The real-time part, on the calling thread: n cycles, fewer if the executive is stopped or a
+  // stop asked of the program (RtCycle::requestStop) has latched the arm at rest; past
+  // stopDeadline_s after the request the drives are switched off (RtCycle::trip) and it returns.
   void runCycles(std::uint64_t n);
   // Stops the threads (everything pushed is written) and gathers the figures. Once.
   RtRunSummary finish();
@@ -104,13 +128,13 @@ class RtRun {
   [[nodiscard]] fw::Executive& executive() noexcept { return *executive_; }
   [[nodiscard]] RtCycle& rtCycle() noexcept { return *rt_cycle_; }
   [[nodiscard]] const RtCycle& rtCycle() const noexcept { return *rt_cycle_; }
-  [[nodiscard]] FirmwareLoop& firmwareLoop() noexcept { return *loop_; }
-  [[nodiscard]] const config::RunConfig& config() const noexcept { return config_; }
+  [[nodiscard]] DeviceLoop& deviceLoop() noexcept { return *loop_; }
+  [[nodiscard]] const config::DeviceConfig& config() const noexcept { return config_; }
 
  private:
-  config::RunConfig config_;
+  config::DeviceConfig config_;
   RtRunOptions options_;
-  std::unique_ptr<FirmwareLoop> loop_;
+  std::unique_ptr<DeviceLoop> loop_;
   std::unique_ptr<fw::TelemetryRing> ring_;
   std::unique_ptr<RtCycle> rt_cycle_;
   std::unique_ptr<fw::Executive> executive_;
@@ -123,18 +147,20 @@ class RtRun {
 
 struct RealtimeOptions {
   RtRunOptions run;                   // lossless must stay false on the wall clock
-  std::uint64_t cycles = 0;           // 0: round(duration_s / period_s)
+  std::uint64_t cycles = 0;           // 0: until SIGTERM / SIGINT (then the arm is stopped)
   bool hold_cpu_dma_latency = false;  // /dev/cpu_dma_latency at 0 during the loop, as cyclictest does
   bool print_setup = true;            // the set-up report on stdout before the loop
   bool watchdog = true;               // false: no watchdog thread (benchmarks, to tell its cost apart)
 };
 
-// Wall clock (hal::PosixClock): the real-time set-up of the run file (on this thread, which is
-// back at SCHED_OTHER on return), the watchdog thread, the cycles or until SIGINT. Throws on an
-// enforce-mode set-up failure or a file that cannot be opened.
-RtRunSummary runRealtime(const config::RunConfig& config, const RealtimeOptions& options = {});
-// Simulated time (hal::SimClock, no real-time set-up, no watchdog thread), lossless.
-RtRunSummary runSimulated(const config::RunConfig& config, std::uint64_t cycles);
+// Wall clock (hal::PosixClock): the real-time set-up of the configuration (on this thread, which
+// is back at SCHED_OTHER on return), the watchdog thread, then the cycles until SIGTERM / SIGINT
+// (a controlled stop, latched at rest) or options.cycles. Throws on an enforce-mode set-up failure
+// or a file that cannot be opened.
+RtRunSummary runRealtime(const config::DeviceConfig& config, const LoopFactory& make_loop, const RealtimeOptions& options = {});
+// Simulated time (hal::SimClock, no real-time set-up, no watchdog thread), lossless; SIGTERM /
+// SIGINT stop the arm as on the wall clock.
+RtRunSummary runSimulated(const config::DeviceConfig& config, const LoopFactory& make_loop, std::uint64_t cycles);
 
 // The exit report: counts, latency and timing percentiles, telemetry, modes, faults. Its last
 // line is "run complete: <cycles> cycles, ...".

@@ -6,8 +6,11 @@
 //   estimate  ControlLoop::estimate, with the MEASURED elapsed period as dt (the TDE's delay)
 //   control   ControlLoop::control
 //   monitor   ControlLoop::monitor; the executive's K-consecutive-overruns report enters as a
-//             FaultEvent{kConsecutiveOverruns, -1, cycle}, and once the watchdog has tripped
-//             (below) every drive gets zero torque, disable and brake
+//             FaultEvent{kConsecutiveOverruns, -1, cycle}, a stop asked of the program
+//             (requestStop, e.g. from SIGTERM) as FaultEvent{kStopRequested, -1, cycle}: a
+//             controlled stop, latched at rest with every drive handed to its brake and
+//             disabled (stopDone); once the watchdog has tripped (below)
+//             every drive gets zero torque, disable and brake
 //   write     ControlLoop::write: hal::DriveBus::cycle(commands, feedback)
 //   then the telemetry publish: the cycle's fw::CycleRecord (ControlCycle::record) with the stage
 //   times, into the ring, tryPush, never waiting.
@@ -50,6 +53,7 @@ inline constexpr std::uint64_t kNever = ~std::uint64_t{0};
 class RtCycle final : public fw::CycleWork, public fw::WatchdogAction {
  public:
   static constexpr int kMaxFaultsKept = 16;
+  static_assert(std::atomic<bool>::is_always_lock_free, "requestStop is called from a signal handler");
 
   // All references must outlive the cycle; the loop has been started. `ring` may be null (no
   // telemetry). The bus's simulationStep_ns (the in-process plant, timed on `clock`) lets the
@@ -65,6 +69,13 @@ class RtCycle final : public fw::CycleWork, public fw::WatchdogAction {
   // The watchdog's action, from its thread: from the next monitor stage on, every drive gets
   // zero torque, disable and brake, latched (recovery is an operator's restart).
   void trip() noexcept override { drives_off_.store(true, std::memory_order_release); }
+  // From any thread or a signal handler (a lock-free atomic store): bring the arm to a controlled
+  // stop as the mode machine's safe stop does; stopDone() once it is latched at rest and every
+  // drive has handed over to its brake and is disabled.
+  void requestStop() noexcept { stop_requested_.store(true, std::memory_order_release); }
+  [[nodiscard]] bool stopRequested() const noexcept { return stop_requested_.load(std::memory_order_acquire); }
+  [[nodiscard]] bool stopDone() const noexcept { return stop_done_.load(std::memory_order_acquire); }
+  [[nodiscard]] std::uint64_t stopRaisedCycle() const noexcept { return stop_raised_cycle_; }  // kNever: none
 
   // Off-cycle accessors (read after the run, or from the RT thread).
   [[nodiscard]] bool drivesOff() const noexcept { return drives_off_.load(std::memory_order_acquire); }
@@ -93,6 +104,9 @@ class RtCycle final : public fw::CycleWork, public fw::WatchdogAction {
   std::int64_t t0_ns_ = 0;  // the first wake-up: controller time 0
 
   std::atomic<bool> drives_off_{false};  // written by the watchdog's thread, read by the monitor stage
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<bool> stop_done_{false};
+  std::uint64_t stop_raised_cycle_ = kNever;
   std::uint64_t drives_off_cycle_ = kNever;
   std::int64_t* latency_buffer_ = nullptr;
   std::size_t latency_capacity_ = 0;

@@ -48,20 +48,31 @@ void RtCycle::cycle(const fw::CycleTiming& timing) noexcept {
   loop_.control();
   timing.mark(fw::Stage::kControl);
 
-  const fw::FaultEvent overrun_fault{fw::FaultCode::kConsecutiveOverruns, -1, timing.cycle};
-  const int extra = timing.consecutive_overruns_fault ? 1 : 0;
+  // The executive's own faults, where they are found: K consecutive overruns, and a stop asked of
+  // the program (raised once, in the first cycle after the request).
+  std::array<fw::FaultEvent, 2> own{};
+  int extra = 0;
+  if (timing.consecutive_overruns_fault) own[static_cast<std::size_t>(extra++)] = {fw::FaultCode::kConsecutiveOverruns, -1, timing.cycle};
+  if (stop_requested_.load(std::memory_order_acquire) && stop_raised_cycle_ == kNever) {
+    stop_raised_cycle_ = timing.cycle;
+    own[static_cast<std::size_t>(extra++)] = {fw::FaultCode::kStopRequested, -1, timing.cycle};
+  }
   const bool off = drives_off_.load(std::memory_order_acquire);
   if (off && drives_off_cycle_ == kNever) drives_off_cycle_ = timing.cycle;
-  loop_.monitor(&overrun_fault, extra, off);
+  loop_.monitor(own.data(), extra, off);
   const fw::ControlCycle& control = loop_.controlCycle();
   for (int i = 0; i < loop_.busEventCount(); ++i) noteFault(loop_.busEvent(i), t_s);
   const fw::MonitorOutput& mo = control.monitorOutput();
   for (int i = 0; i < mo.count; ++i) noteFault(mo.events[static_cast<std::size_t>(i)], t_s);
-  if (extra != 0) noteFault(overrun_fault, t_s);
+  for (int i = 0; i < extra; ++i) noteFault(own[static_cast<std::size_t>(i)], t_s);
   const fw::ModeDecision& decision = control.decision();
   if (decision.safe_stop_started && safe_stop_cycle_ == kNever) {
     safe_stop_cycle_ = timing.cycle;
     safe_stop_cause_ = decision.cause;
+  }
+  // Done once latched and every brake has taken over from its drive (all drives disabled).
+  if (stop_raised_cycle_ != kNever && decision.mode == fw::Mode::kLatched && decision.enable == fw::kNoJoints) {
+    stop_done_.store(true, std::memory_order_release);
   }
   const auto mode_index = static_cast<std::size_t>(decision.mode);
   if (mode_index < mode_cycles_.size()) ++mode_cycles_[mode_index];
