@@ -24,7 +24,16 @@ target_include_directories(tdvdc_device PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/devic
 target_link_libraries(tdvdc_device PUBLIC tdvdc_config hal firmware Threads::Threads CLI11::CLI11 PRIVATE tdvdc_warnings)
 add_executable(tdvdcd device/tdvdcd.cpp)
 target_link_libraries(tdvdcd PRIVATE tdvdc_device tdvdc_warnings)
+# What a box needs, and nothing else: `cmake --install BUILD --component device` (docs/deployment.md
+# "The box and the program" says why a component install rather than a package).
 install(TARGETS tdvdcd RUNTIME DESTINATION bin COMPONENT device)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/devices/ur10_can_1khz.yaml DESTINATION share/tdvdc/devices COMPONENT device)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/models/ur10_paper_table1.yaml DESTINATION share/tdvdc/models COMPONENT device)
+install(FILES ${PROJECT_SOURCE_DIR}/toolchain/tdvdc.service ${PROJECT_SOURCE_DIR}/toolchain/tdvdc-can@.service
+        DESTINATION share/tdvdc/systemd COMPONENT device)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/deployment.md ${PROJECT_SOURCE_DIR}/docs/device_format.md
+              ${PROJECT_SOURCE_DIR}/docs/faults.md
+        DESTINATION share/doc/tdvdc COMPONENT device)
 
 if(TDVDC_TARGET_ONLY)
   set(TDVDC_HOST_PROGRAMS OFF)

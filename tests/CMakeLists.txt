@@ -148,6 +148,12 @@ add_test(NAME deploy_systemd_verify
                  $<TARGET_FILE:tdvdc> $<TARGET_FILE:tdvdcd> ${TDVDC_DATA_DIR}/devices/ur10_can_1khz.yaml
                  ${TDVDC_DATA_DIR}/runs/ur10_can_1khz.yaml ${CMAKE_BINARY_DIR}/test-out/deploy)
 set_tests_properties(deploy_systemd_verify PROPERTIES LABELS deploy TIMEOUT 120)
+# The box's install: the device component holds tdvdcd, its example device file and model, the
+# units and the box's documents, and nothing else; ldd tdvdcd names no MuJoCo. Label deploy.
+add_test(NAME deploy_device_install
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_device_install.sh ${CMAKE_BINARY_DIR}
+                 ${CMAKE_BINARY_DIR}/test-out/device_install)
+set_tests_properties(deploy_device_install PROPERTIES LABELS deploy TIMEOUT 120)
 # What tdvdc.service grants is enough and what it withholds is not needed: a wall-clock SocketCAN
 # run on vcan0 as uid 65534 with no capability and only the unit's LimitRTPRIO / LimitMEMLOCK, its
 # socket families (strace) within the unit's RestrictAddressFamilies (tests/deploy/

@@ -1,5 +1,5 @@
 // The flight recorder (firmware/include/tdvdc/firmware/flight_recorder.hpp) and its CSV writer
-// (app/src/flight_recorder_writer.hpp): ring order after wrap-around, freeze with a post-trigger
+// (app/device/flight_recorder_writer.hpp): ring order after wrap-around, freeze with a post-trigger
 // count, rearm, no allocation on the real-time side, a producer/consumer stress test (run it
 // under the tsan preset too), and the files the writer produces.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// The real-time run mode (app/src/rt_cycle.hpp, app/src/rt_run.hpp, app/config/run_file.hpp):
+// The real-time run mode (app/device/rt_cycle.hpp, app/device/rt_run.hpp, app/config/run_file.hpp):
 // run files refused and accepted, determinism in simulated time, no allocation over >= 100 000
 // cycles through every mode with telemetry on, the reaction to K consecutive overruns at the exact
 // cycle, and the watchdog's trip obeyed by the write stage. The wall-clock 10 s run is a ctest of

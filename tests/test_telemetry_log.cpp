@@ -1,4 +1,4 @@
-// Telemetry's non-real-time side (app/src/telemetry_log.hpp): the logger's CSV and tdlog files
+// Telemetry's non-real-time side (app/device/telemetry_log.hpp): the logger's CSV and tdlog files
 // agree byte for byte after conversion, the tdlog reader refuses damaged files with a message
 // that says what is wrong, progress reports, and a 10 kHz producer for 2 s loses nothing.
 #include <gmock/gmock.h>

@@ -43,7 +43,7 @@ struct BusDriveConfig {
   hal::cia402::DriveScaling scaling{};
 };
 
-// The run file's bus section (docs/run_format.md, "The bus section").
+// The bus section of a device file, or of a run file inline (docs/device_format.md, "The bus section").
 struct BusConfig {
   BusBackend backend = BusBackend::kSim;
   BusCodec codec = BusCodec::kNone;

@@ -1,6 +1,6 @@
 // The flight recorder: a preallocated ring holding the last `capacity` control cycles (state,
 // commands, estimates, detector signals, mode), frozen on a fault so the history that led to it
-// survives, and copied out by a non-real-time thread (app/src/flight_recorder_writer.hpp writes
+// survives, and copied out by a non-real-time thread (app/device/flight_recorder_writer.hpp writes
 // it as CSV) which then rearms it.
 //
 // Real-time contract: record(), freeze() and frozen() are noexcept, O(1), allocation-, lock- and

@@ -1,6 +1,6 @@
 // Telemetry: what the real-time thread publishes every control cycle (one TelemetryRecord into a
 // TelemetryRing, never blocking; docs/telemetry.md). The non-real-time logger that drains the
-// ring and writes CSV / tdlog files is app/src/telemetry_log.hpp.
+// ring and writes CSV / tdlog files is app/device/telemetry_log.hpp.
 #pragma once
 
 #include <array>
