@@ -106,8 +106,7 @@ if(TDVDC_BUILD_BENCH)
   target_compile_definitions(tdvdc-bench PRIVATE TDVDC_DATA_DIR="${TDVDC_DATA_DIR}")
 endif()
 
-# The real-time run mode (`tdvdc run`, issue 5): run files, the real-time cycle, the run itself,
-# and the CSV comparison behind the release-vs-debug check (docs/executive.md).
+# `tdvdc run` on the host (host_run.cpp) and the CSV comparison behind the release-vs-debug check (docs/executive.md).
 target_sources(tdvdc_app PRIVATE src/csv_diff.cpp src/drives_cmd.cpp)
 
 # `tdvdc decode`: candump logs decoded per docs/protocol.md (in the library: tests use it too).

@@ -1,5 +1,5 @@
 # Hardware-abstraction layer: the drive bus interface, the OS behind the executive's ports (clock,
-# real-time set-up, watchdog thread), a simulated clock for tests and, later, the SocketCAN backend.
+# real-time set-up, watchdog thread), a simulated clock for tests, and the SocketCAN backend.
 add_library(hal STATIC
   src/posix_clock.cpp
   src/sim_clock.cpp

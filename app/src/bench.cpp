@@ -567,8 +567,8 @@ PeerTimes benchInverseDynamics(const BenchArgs& args, const ControlStepResult& s
   return t;
 }
 
-// What the fault monitor, mode machine and feasibility lookup add to the control step (issue 4:
-// <= 1 us median), on the detect scenario's path, fault-free both ways; the switch cycle.
+// What the fault monitor, mode machine and feasibility lookup add to the control step (the bar
+// is in docs/benchmarks.md), on the detect scenario's path, fault-free both ways; the switch cycle.
 app::MonitorOverhead benchMonitorOverhead(const BenchArgs& args) {
   const app::MonitorOverhead mon =
       app::measureMonitorOverhead(config::loadScenario(args.data + "/scenarios/paper_ur10_j5_detect.yaml"), 80000);
@@ -706,7 +706,7 @@ std::optional<app::RtRunSummary> benchTelemetry(const BenchArgs& args) {
   return tele;
 }
 
-// One control cycle's frames for six drives through the CiA 402 codec (issue 11: <= 1 us median):
+// One control cycle's frames for six drives through the CiA 402 codec (its bar: docs/benchmarks.md):
 // the master's side, encode each drive's RPDO1 (torque scaled to per mille, controlword, brake) and
 // the SYNC, decode each drive's TPDO1 and TPDO2 into its DriveFeedback. Timed in batches of 100
 // cycles (the clock's own cost spread over them); the statistics are per cycle.
@@ -755,7 +755,7 @@ Stats benchCodec(const BenchArgs& args) {
   return s;
 }
 
-// ---- vcan_cycle_us: the SocketCAN master's round trip over a real vcan (issue 11) -------------
+// ---- vcan_cycle_us: the SocketCAN master's round trip over a real vcan ------------------------
 
 struct VcanCycleResult {
   std::optional<Stats> round_trip_us;  // per DriveBus::cycle; empty: not measured (`missing` says why)

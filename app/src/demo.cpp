@@ -92,7 +92,7 @@ int runDemo(const DemoOptions& o) {
               " within %.2e rad; flange moved up to %.1f mm.\n",
               finite ? "finite" : "NOT FINITE", o.fault_joint, max_excursion, max_others, max_flange_mm);
   std::printf("PD + gravity compensation does not know joint %d is passive: the TD-VDC underactuated mode"
-              " (issue 3) is what keeps the flange on its path.\n", o.fault_joint);
+              " (tdvdc scenario) is what keeps the flange on its path.\n", o.fault_joint);
   return finite ? 0 : 1;
 }
 

@@ -1,5 +1,5 @@
 // What the fault monitor, the mode machine and the feasibility check cost the control step
-// (issue 4: <= 1 us median), measured on the paper's case study in simulated time: the same
+// (its bar: docs/benchmarks.md), measured on the paper's case study in simulated time: the same
 // ControlCycle step (task, TD-VDC, everything but the plant) with and without them, timed cycle
 // by cycle on the real clock, and the switch cycle (the fault confirmed, the controller
 // re-seeded) on its own.

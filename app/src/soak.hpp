@@ -1,4 +1,4 @@
-// `tdvdc soak`: "hours without a false alarm" (issue 13). Fault-free segments of a scenario, run
+// `tdvdc soak`: "hours without a false alarm". Fault-free segments of a scenario, run
 // in simulated time across the machine's cores, each as the fault matrix runs its fault-free case
 // (runFaultCase: TD-VDC, every detector with d and its probe, the mode machine), each with its own
 // encoder-noise seed, unmodelled payload and torque-feedback setting. Anything the monitor

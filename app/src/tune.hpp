@@ -27,7 +27,7 @@ struct TuneOptions {
   std::string member_list; // or these (robustness's --members syntax: selectMembers)
   double quantile = 1.0;   // the member that ranks a candidate: its worst (1) or its q-quantile
   // The family-level torque-limits rule: a candidate settled and within the limits in at least
-  // this fraction of the members ranks before every one that is not (issue 12's bar: 0.95).
+  // this fraction of the members ranks before every one that is not (the family's bar, docs/tuning.md).
   double within_limits_fraction = 0.95;
 };
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Usage: run_cross.sh SOURCE_DIR CROSS_BINARY_DIR
 # The `cross` test (label cross): configures the aarch64 cross build of firmware, hal,
-# tdvdc_config and their unit tests (the cross-aarch64 preset, toolchain/aarch64-linux-gnu.cmake)
+# tdvdc_config, the device program tdvdcd and their unit tests (the cross-aarch64 preset, toolchain/aarch64-linux-gnu.cmake)
 # in CROSS_BINARY_DIR, builds it, checks that every test binary is AArch64, and runs the tests
 # under qemu-aarch64 (the toolchain file's CMAKE_CROSSCOMPILING_EMULATOR). Fails, never skips,
 # when a piece is missing. Parallel jobs: $CMAKE_BUILD_PARALLEL_LEVEL, else 2.
@@ -26,7 +26,7 @@ t1=$(date +%s)
 # Every test binary is AArch64 (a host build cannot pass as the cross build).
 mapfile -t exes < <(find "$bin/bin" -maxdepth 1 -type f -name 'test_*' | sort)
 [ ${#exes[@]} -gt 0 ] || { echo "cross: no test binary in $bin/bin" >&2; exit 1; }
-"$here/check_aarch64_elf.sh" "${exes[@]}"
+"$here/check_aarch64_elf.sh" "${exes[@]}" "$bin/bin/tdvdcd"
 
 echo "cross: run the tests under qemu-aarch64"
 ctest --test-dir "$bin" -j "$jobs" --output-on-failure --no-tests=error

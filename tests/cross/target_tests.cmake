@@ -31,6 +31,20 @@ tdvdc_target_test(test_bus_budget hal)
 tdvdc_target_test(test_model_file tdvdc_config)
 tdvdc_target_test(test_firmware_config tdvdc_config firmware)
 
+# The device program itself: every shipped device file is accepted by the aarch64 tdvdcd
+# (`--check`: the whole loader, the bus section and its budget, the model files), and a bad one is
+# refused with exit 2. Its run on SocketCAN under qemu-user: docs/deployment.md says why not.
+file(GLOB _tt_devices ${TDVDC_DATA_DIR}/devices/*.yaml)
+foreach(_d IN LISTS _tt_devices)
+  get_filename_component(_n ${_d} NAME_WE)
+  add_test(NAME tdvdcd_check_${_n} COMMAND tdvdcd --check ${_d})
+  set_tests_properties(tdvdcd_check_${_n} PROPERTIES LABELS target TIMEOUT 120)
+endforeach()
+add_test(NAME tdvdcd_refuses_a_missing_file
+         COMMAND sh -c "${TDVDC_QEMU_AARCH64} \"$1\" --check \"$2\" 2>&1 | grep -q 'cannot open file'; s=\"$?\"; ${TDVDC_QEMU_AARCH64} \"$1\" --check \"$2\" >/dev/null 2>&1; rc=\"$?\"; echo \"exit $rc (want 2), message found: $s (want 0)\"; test \"$rc\" -eq 2 -a \"$s\" -eq 0"
+                 sh $<TARGET_FILE:tdvdcd> ${TDVDC_DATA_DIR}/devices/no_such_device.yaml)
+set_tests_properties(tdvdcd_refuses_a_missing_file PROPERTIES LABELS target TIMEOUT 120)
+
 # Nothing here may link the simulator: the target has no MuJoCo.
 get_property(_tt_dirs DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
 foreach(_t IN LISTS _tt_dirs)

@@ -1,4 +1,4 @@
-// The CAN bus budget (issue 11 item 6): worst-case bus time per control cycle of each CAN
+// The CAN bus budget: worst-case bus time per control cycle of each CAN
 // interface, from the frame set of docs/protocol.md (the codec's lengths, cia402_codec.hpp) and
 // the interface's bit rates. Pure functions over plain structs, independent of the configuration
 // files (the run file's `bus` section is turned into InterfaceBudgetInput elsewhere). Set-up side:

@@ -1,7 +1,7 @@
 // The drive-level hardware-abstraction interface: one synchronous exchange with all joint drives
 // per control period, over buffers the caller owns and preallocates. The simulated drives
-// (sim_hal/) implement it now; the SocketCAN backend (CiA 402 cyclic synchronous torque) will
-// implement the same interface, so the firmware runs unchanged against either.
+// (sim_hal/) and the SocketCAN master (CiA 402 cyclic synchronous torque, socketcan_bus.hpp)
+// implement it, so the firmware runs unchanged against either.
 //
 // Contract of DriveBus::cycle (the real-time path):
 //   * noexcept, allocates nothing, takes no lock, logs nothing; problems are reported as data

@@ -1,4 +1,4 @@
-// The SocketCAN master (issue 11): six CiA 402 drives in cyclic synchronous torque behind the
+// The SocketCAN master: six CiA 402 drives in cyclic synchronous torque behind the
 // DriveBus interface, over raw CAN sockets (PF_CAN / SOCK_RAW / CAN_RAW), classic layout
 // (RPDO1 200+n, SYNC 080, TPDO1 180+n, TPDO2 280+n) or the CAN FD aggregate layout (FD command
 // 200, FD feedback 180+g per interface; docs/protocol.md). How the master and a drive exchange,

@@ -1,4 +1,4 @@
-// The simulated drives as CiA 402 nodes (issue 11): sim::SimulatedDrives, unchanged, behind the
+// The simulated drives as CiA 402 nodes: sim::SimulatedDrives, unchanged, behind the
 // drive side of the CiA 301 / 402 protocol of docs/protocol.md, so that the SocketCAN master
 // (hal::SocketCanBus) can be tested against them on a real (v)can. docs/socketcan.md.
 //
@@ -31,7 +31,7 @@ namespace tdvdc::sim {
 // As hal::kMaxCanInterfaces (the master's limit), without the SocketCAN header.
 inline constexpr int kMaxBusInterfaces = 4;
 
-// Bus-time mode (issue 11 item 5; docs/socketcan.md, "Bus time"): each interface is a virtual
+// Bus-time mode (docs/socketcan.md, "Bus time"): each interface is a virtual
 // wire at `bitrate_bps`, in simulated time. SYNC k starts at k * period_s; cycle k's master frames
 // (each drive's RPDO1, the SYNC, both heartbeats amortised over their periods) and then the
 // drives' answers (EMCY, TPDO1, TPDO2, by CAN-ID priority) occupy it back to back, each for its
