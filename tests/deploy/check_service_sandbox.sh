@@ -15,6 +15,11 @@
 # (AF_CAN, AF_UNIX) and at least one is AF_CAN. Printed: the peak locked memory (VmLck).
 # A second run with LimitRTPRIO one below (80) must show the watchdog's request refused: the check
 # can fail. Timing is not judged (UML's round trip overruns every cycle).
+# The service's user reaches nothing of the checkout: a clone in a 0700 directory (mktemp -d,
+# /root) is not traversable by it. So what it opens is staged as the installed unit has it, in a
+# directory of its own outside the checkout: bin/tdvdc (a copy), etc/run.yaml, share/ (the scenario
+# and the models it names), a state directory (the working directory) and a log directory, both
+# owned by the service's user. WORK_DIR (root's) gets the logs, the straces and the tdlogs.
 # usage: check_service_sandbox.sh TDVDC RUN_FILE UNIT_FILE WORK_DIR
 set -uo pipefail
 me=check_service_sandbox
@@ -35,47 +40,77 @@ echo "unit: LimitRTPRIO=$rtprio LimitMEMLOCK=$memlock RestrictAddressFamilies=$f
 
 rm -rf "$work" && mkdir -p "$work" || fail "cannot create $work"
 work=$(realpath "$work")
-chmod 0777 "$work"
-run="$work/service_run.yaml"
-# The run file with the box's rt section, its scenario by absolute path, 100 cycles on the wall clock.
-scenario_dir=$(dirname "$(realpath "$run_src")")
-sed -e "s|^scenario: \.\./|scenario: $scenario_dir/../|" -e 's/^duration_s: .*/duration_s: 0.01/' \
+svc_uid=65534 svc_gid=65534
+
+stage=$(mktemp -d "${TMPDIR:-/tmp}/tdvdc-service.XXXXXX") || fail "cannot create a staging directory"
+trap 'rm -rf "$stage"' EXIT
+chmod 0755 "$stage"
+install -d -m 0755 "$stage/bin" "$stage/etc" "$stage/share/scenarios" "$stage/share/models" &&
+  install -d -m 0750 -o "$svc_uid" -g "$svc_gid" "$stage/state" "$stage/log" &&
+  install -m 0755 "$tdvdc" "$stage/bin/tdvdc" || fail "cannot stage the program in $stage"
+# The scenario next to its models, as in docs/ (it names them as ../models/<file>).
+scenario_src=$(sed -n 's/^scenario: *//p' "$run_src")
+scenario_src=$(realpath "$(dirname "$run_src")/$scenario_src") || fail "the scenario of $run_src is not there"
+install -m 0644 "$scenario_src" "$stage/share/scenarios/" || fail "cannot stage $scenario_src"
+models=$(grep -oE '\.\./models/[A-Za-z0-9_.-]+' "$scenario_src" | sort -u)
+[ -n "$models" ] || fail "$scenario_src names no ../models/ file"
+for m in $models; do
+  install -m 0644 "$(dirname "$scenario_src")/$m" "$stage/share/models/" || fail "cannot stage the model $m"
+done
+run="$stage/etc/run.yaml"
+# The run file with the box's rt section, the staged scenario, 100 cycles on the wall clock.
+sed -e "s|^scenario: .*|scenario: $stage/share/scenarios/$(basename "$scenario_src")|" -e 's/^duration_s: .*/duration_s: 0.01/' \
     -e 's/^  mode: permissive/  mode: enforce/' -e 's/^  fifo_priority: 0/  fifo_priority: 80/' \
     -e 's/^  cpu: -1/  cpu: 0/' -e 's/^  lock_memory: false/  lock_memory: true/' \
     -e 's|^  csv: .*|  tdlog: telemetry.tdlog|' "$run_src" >"$run" || fail "cannot write $run"
 grep -q '^  mode: enforce' "$run" && grep -q '^  fifo_priority: 80' "$run" && grep -q '^  lock_memory: true' "$run" ||
   fail "could not rewrite the rt section of $run_src (expected permissive, fifo 0, lock_memory false)"
 chmod 0644 "$run"
+as_service() { setpriv --reuid="$svc_uid" --regid="$svc_gid" --clear-groups "$@"; }
+# Before anything runs: the service's user reaches every staged file (else the run's failure
+# would be about permissions, not about what the unit grants).
+for f in "$stage/bin/tdvdc" "$run" "$stage/share/scenarios/$(basename "$scenario_src")" $(printf "$stage/share/models/%s " $(basename -a $models)); do
+  as_service test -r "$f" || fail "uid $svc_uid cannot read the staged $f (is ${TMPDIR:-/tmp} traversable by it?)"
+done
+as_service test -x "$stage/bin/tdvdc" || fail "uid $svc_uid cannot execute $stage/bin/tdvdc"
+for d in "$stage/state" "$stage/log"; do
+  as_service test -w "$d" || fail "uid $svc_uid cannot write $d"
+done
+as_service "$stage/bin/tdvdc" check-config "$run" >"$work/check-config.log" 2>&1 ||
+  { cat "$work/check-config.log"; fail "tdvdc check-config of the staged run file fails as uid $svc_uid"; }
+echo "staged in $stage: bin/tdvdc, etc/run.yaml, share/scenarios, share/models ($(basename -a $models | tr '\n' ' ')), state/ and log/ owned by $svc_uid"
 
 # One run as the service's user with the given RLIMIT_RTPRIO; leaves $work/<tag>.{log,strace,vmlck}.
 run_as_service() {
   local tag=$1 prio=$2 dpid rpid peak=0 l
-  "$tdvdc" drives --config "$run" >"$work/$tag.drives.log" 2>&1 &
+  "$stage/bin/tdvdc" drives --config "$run" >"$work/$tag.drives.log" 2>&1 &
   dpid=$!
   for _ in $(seq 1 400); do
     grep -q '^drives: serving' "$work/$tag.drives.log" 2>/dev/null && break
     kill -0 "$dpid" 2>/dev/null || { cat "$work/$tag.drives.log"; fail "tdvdc drives ended before serving"; }
     sleep 0.05
   done
-  (cd "$work" && exec prlimit --rtprio="$prio" --memlock="$memlock_bytes" \
-     setpriv --reuid=65534 --regid=65534 --clear-groups --no-new-privs --inh-caps=-all --bounding-set=-all \
-     strace -f -qq --seccomp-bpf -o "$work/$tag.strace" -e trace=socket,sched_setscheduler,sched_setattr,mlockall,sched_setaffinity \
-     "$tdvdc" run --config "$run" --csv '' --tdlog "$tag.tdlog") >"$work/$tag.log" 2>&1 &
+  (cd "$stage/state" && exec prlimit --rtprio="$prio" --memlock="$memlock_bytes" \
+     setpriv --reuid="$svc_uid" --regid="$svc_gid" --clear-groups --no-new-privs --inh-caps=-all --bounding-set=-all \
+     strace -f -qq --seccomp-bpf -o "$stage/log/$tag.strace" -e trace=socket,sched_setscheduler,sched_setattr,mlockall,sched_setaffinity \
+     "$stage/bin/tdvdc" run --config "$run" --csv '' --tdlog "$stage/log/$tag.tdlog") >"$work/$tag.log" 2>&1 &
   rpid=$!
   while kill -0 "$rpid" 2>/dev/null; do
-    for p in $(pgrep -u 65534 -x tdvdc); do
+    for p in $(pgrep -u "$svc_uid" -x tdvdc); do
       l=$(awk '/^VmLck/{print $2}' "/proc/$p/status" 2>/dev/null)
       [ -n "$l" ] && [ "$l" -gt "$peak" ] && peak=$l
     done
     sleep 0.05
   done
   wait "$rpid"; echo $? >"$work/$tag.rc"
+  cp "$stage/log/$tag.strace" "$work/" 2>/dev/null || : >"$work/$tag.strace"
+  cp "$stage/log/$tag.tdlog" "$work/" 2>/dev/null
   echo "$peak" >"$work/$tag.vmlck"
   for _ in $(seq 1 200); do kill -0 "$dpid" 2>/dev/null || break; sleep 0.05; done
   kill "$dpid" 2>/dev/null; wait "$dpid" 2>/dev/null
 }
 
-echo "== as uid 65534, no capability, no_new_privs, RLIMIT_RTPRIO $rtprio, RLIMIT_MEMLOCK $memlock"
+echo "== as uid $svc_uid, no capability, no_new_privs, RLIMIT_RTPRIO $rtprio, RLIMIT_MEMLOCK $memlock"
 run_as_service granted "$rtprio"
 rc=$(cat "$work/granted.rc")
 grep -E '^(real-time set-up|ok |FAILED|skipped|cycles|faults|run complete)' "$work/granted.log"
