@@ -61,7 +61,12 @@ void WatchdogThread::loop() noexcept {
       tripped_.store(true, std::memory_order_release);
     }
     deadline += period_ns_;
-    if (deadline < now) deadline = now;  // fell behind: no burst of checks
+    // Fell behind (a check or a wake-up took longer than a period): the next check is a whole
+    // period from now, never "at once". At SCHED_FIFO a deadline already past would not block,
+    // and a thread that never blocks starves every thread below it on its CPU: the loop whose
+    // heartbeat it watches, and whatever that loop waits for.
+    const std::int64_t after = clock.now_ns();
+    if (deadline <= after) deadline = after + period_ns_;
     clock.sleepUntil_ns(deadline);
   }
 }
