@@ -159,6 +159,15 @@ add_test(NAME hil_service_sandbox
 # 1 GiB for the guest: the run locks ~104 MiB, and the drive server runs beside it.
 set_tests_properties(hil_service_sandbox PROPERTIES LABELS "hil;deploy;${_deploy_san_label}" TIMEOUT 280
                      RESOURCE_LOCK tdvdc_hil_vcan ENVIRONMENT TDVDC_HIL_MEM=1024M)
+# The same check from a copy of what it needs in a fresh `mktemp -d` (0700, as a private clone or
+# a checkout under /root): the service's user cannot enter it, so the check must stage what the
+# service opens in a directory of its own (tests/deploy/check_service_sandbox_private.sh).
+add_test(NAME hil_service_sandbox_private
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox_private.sh ${CMAKE_CURRENT_SOURCE_DIR}/hil/run_on_vcan.sh
+                 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox.sh $<TARGET_FILE:tdvdc>
+                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${PROJECT_SOURCE_DIR}/toolchain/tdvdc.service)
+set_tests_properties(hil_service_sandbox_private PROPERTIES LABELS "hil;deploy;${_deploy_san_label}" TIMEOUT 280
+                     RESOURCE_LOCK tdvdc_hil_vcan ENVIRONMENT TDVDC_HIL_MEM=1024M)
 
 # `tdvdc decode`: candump log lines through the CiA 402 codec (docs/protocol.md "Reading a capture").
 tdvdc_test(test_decode_cmd test_decode_cmd.cpp)
