@@ -14,14 +14,41 @@ pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done; rm -rf "$dir"; }
 trap cleanup EXIT
 "$bin" gen "$dir/cycle.log" || exit 1
+[ -r /proc/net/can/rcvlist_all ] || { echo "FAILED: no /proc/net/can/rcvlist_all (can.ko's receive lists) to see the listeners bind"; exit 1; }
+receivers0=$(grep -cE '^ +vcan0 +000 +00000000 .* raw$' /proc/net/can/rcvlist_all || true)
 # Line-buffered, so that what was counted is in the files when the tools are stopped.
 stdbuf -oL candump -L vcan0 > "$dir/candump.txt" 2>&1 & pids+=($!)
 stdbuf -oL canbusload -t vcan0@1000000 > "$dir/worst.txt" 2>&1 & pids+=($!)
 stdbuf -oL canbusload -t -i vcan0@1000000 > "$dir/nostuff.txt" 2>&1 & pids+=($!)
 stdbuf -oL canbusload -t -e vcan0@1000000 > "$dir/exact.txt" 2>&1 & pids+=($!)
-sleep 1.5  # the listeners are up (process start under UML is ~40 ms)
+# Each waits for a condition (up to $arrival_s s, generous: none of this is judged on time), not
+# for a guessed time: the listeners are separate processes that start and read when they get the CPU.
+arrival_s=30
+wait_for() {  # wait_for WHAT COMMAND...: until COMMAND succeeds, else FAILED saying WHAT did not come
+  local what=$1 until=$((SECONDS + arrival_s))
+  shift
+  until "$@"; do
+    [ "$SECONDS" -lt "$until" ] || { echo "FAILED: $what within $arrival_s s"; exit 1; }
+    sleep 0.05
+  done
+}
+# The four listeners are up once their sockets are bound to vcan0: each is then a receiver of all
+# identifiers (filter 000, mask 0) in the kernel's list, so no frame is sent before they hear it.
+receivers() { grep -cE '^ +vcan0 +000 +00000000 .* raw$' /proc/net/can/rcvlist_all 2>/dev/null || true; }
+listeners() { [ "$(receivers)" -ge $((receivers0 + 4)) ]; }
+wait_for "candump and the three canbusloads bound to vcan0 (/proc/net/can/rcvlist_all)" listeners
+reports() { grep -c '@1000000' "$1" 2>/dev/null || true; }
 canplayer -I "$dir/cycle.log" vcan0=vcan0 || { echo "FAILED: canplayer"; exit 1; }
-sleep 1.6  # canbusload reports once a second: wait for the report of the last frame
+# candump has written every replayed frame, and canbusload (a report a second) has reported twice
+# since: the first of those covers the last frame, whatever the phase of its second.
+frames=$(grep -c ' vcan0 ' "$dir/cycle.log")
+dumped() { [ "$(grep -c ' vcan0 ' "$dir/candump.txt")" -ge "$frames" ]; }
+wait_for "candump's line of each of the $frames replayed frames" dumped
+for f in worst nostuff exact; do
+  n0=$(reports "$dir/$f.txt")
+  two_more() { [ "$(reports "$dir/$f.txt")" -ge $((n0 + 2)) ]; }
+  wait_for "two canbusload reports ($f.txt) after the replay" two_more
+done
 for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
 wait 2> /dev/null
 pids=()

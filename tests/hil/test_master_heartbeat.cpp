@@ -9,14 +9,17 @@
 // and never published. docs/socketcan.md.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string>
 #include <thread>
 
 #include <linux/can.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include "lockstep_fixture.hpp"
@@ -87,8 +90,38 @@ TEST_F(MasterHeartbeat, AStalledMasterIsBrakedByTheDrivesAtTheFirstSyncAfterTheS
     ASSERT_EQ(fb.drive[static_cast<std::size_t>(j)].error_code, 0) << j;
   }
 
-  // The master's loop stalls for three consumer times: no SYNC, no heartbeat.
+  // The master's loop stalls for three consumer times: no SYNC, no heartbeat. The drives' consumer
+  // runs on the server thread's clock, so the stall lasts until their EMCYs are on the bus (all six:
+  // the kernel hands a frame to every socket in the same pass, so the master has them queued then),
+  // not for a guessed time only.
+  std::string why;
+  tdvdc_hil::Fd emcy = tdvdc_hil::open_raw("vcan0", why, {false, true});
+  ASSERT_TRUE(emcy.ok()) << why;
   std::this_thread::sleep_for(std::chrono::duration<double>(3 * kConsumer_s));
+  {
+    std::array<bool, 6> seen{};
+    int n_seen = 0;
+    constexpr double kArrival_s = 10.0;  // generous: what is waited for, never what is asserted
+    const std::int64_t until = tdvdc_hil::now_ns(CLOCK_MONOTONIC) + static_cast<std::int64_t>(kArrival_s * 1e9);
+    while (n_seen < 6) {
+      ASSERT_LT(tdvdc_hil::now_ns(CLOCK_MONOTONIC), until)
+          << "only " << n_seen << " of the six drives' EMCY 8130 (master heartbeat lost) came within " << kArrival_s
+          << " s of silence";
+      if (!tdvdc_hil::wait_readable(emcy.get(), 100)) continue;
+      can_frame in{};
+      while (::recv(emcy.get(), &in, sizeof in, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof in)) {
+        const canid_t id = in.can_id & CAN_SFF_MASK;
+        const std::uint16_t code = static_cast<std::uint16_t>(in.data[0] | (in.data[1] << 8));
+        for (std::size_t j = 0; j < 6; ++j) {
+          if ((in.can_id & CAN_EFF_FLAG) == 0 && id == c4::kCobEmcyBase + dcfg.nodes[j] && in.len >= 2 &&
+              code == sim::kEmcyHeartbeatLost && !seen[j]) {
+            seen[j] = true;
+            ++n_seen;
+          }
+        }
+      }
+    }
+  }
 
   // The first cycle after the silence: the EMCY came before this SYNC's TPDO1, and the TPDO1 says
   // Fault: the fault reaction is in force at the first SYNC, not one SYNC of torque later.

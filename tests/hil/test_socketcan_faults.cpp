@@ -334,11 +334,25 @@ class Rig {
   void steps(int n) {
     for (int i = 0; i < n; ++i) (void)step();
   }
-  // Cycles until `events` has at least `count` entries or `timeout_s` of wall time passed.
-  void stepUntilEvents(std::size_t count, double timeout_s) {
-    const std::int64_t until = tdvdc_hil::now_ns(CLOCK_MONOTONIC) + static_cast<std::int64_t>(timeout_s * 1e9);
-    while (events.size() < count && tdvdc_hil::now_ns(CLOCK_MONOTONIC) < until) (void)step();
+  // Cycles until `events` has at least `count` entries or `timeout_s` of wall time passed;
+  // whether it has.
+  bool stepUntilEvents(std::size_t count, double timeout_s = kArrival_s) {
+    return stepUntil([&] { return events.size() >= count; }, timeout_s);
   }
+  // Cycles until done() holds (checked before each cycle) or `timeout_s` of wall time passed;
+  // whether it held. For what arrives by the vcan's and the drive servers' own timing (frames of
+  // another socket or process, the answers of a drive the master did not wait for): a number of
+  // cycles is no bound for that. The timeout is generous and never the thing asserted.
+  template <class Done>
+  bool stepUntil(Done done, double timeout_s = kArrival_s) {
+    const std::int64_t until = tdvdc_hil::now_ns(CLOCK_MONOTONIC) + static_cast<std::int64_t>(timeout_s * 1e9);
+    for (;;) {
+      if (done()) return true;
+      if (tdvdc_hil::now_ns(CLOCK_MONOTONIC) >= until) return false;
+      (void)step();
+    }
+  }
+  static constexpr double kArrival_s = 10.0;
   void stepFor(double wall_s) {
     const std::int64_t until = tdvdc_hil::now_ns(CLOCK_MONOTONIC) + static_cast<std::int64_t>(wall_s * 1e9);
     while (tdvdc_hil::now_ns(CLOCK_MONOTONIC) < until) (void)step();
@@ -492,9 +506,11 @@ TEST_F(SocketCanFaults, ErrorFramesRaiseOnTheJointsOfTheirInterfaceOnlyOncePerEp
   EXPECT_EQ(rig.bus().counters(1).bus_off, 2u);
   EXPECT_EQ(rig.bus().counters(0).error_frames, 0u) << "vcan0 saw none of it";
   // The drives on vcan1 still answer (vcan has no real bus-off): their next valid TPDO ends the
-  // bus-off state; CAN_ERR_RESTARTED is counted; a new bus-off is a new outage.
-  rig.steps(3);
-  EXPECT_EQ(rig.bus().interfaceState(1).bus, hal::CanBusState::kErrorActive);
+  // bus-off state; CAN_ERR_RESTARTED is counted; a new bus-off is a new outage. The master does
+  // not wait for those answers, so they come when vcan1's server gets to them: waited for.
+  ASSERT_TRUE(rig.stepUntil([&] { return rig.bus().interfaceState(1).bus == hal::CanBusState::kErrorActive; }))
+      << "no valid TPDO of vcan1's drives ended its bus-off within " << Rig::kArrival_s << " s (state "
+      << static_cast<int>(rig.bus().interfaceState(1).bus) << ")";
   ASSERT_TRUE(vcan1.cansend("20000100#0000000000000000"));
   rig.steps(2);
   EXPECT_EQ(rig.bus().counters(1).restarts, 1u);
@@ -537,7 +553,8 @@ TEST_F(SocketCanFaults, LinkDownRaisesOnceOnItsJointsAndTheOtherInterfaceRunsOn)
   ASSERT_TRUE(shell("ip link set vcan1 up"));
   rig.steps(2);
   EXPECT_TRUE(rig.bus().interfaceState(1).link_up);
-  rig.stepUntilEvents(6, 5.0);
+  ASSERT_TRUE(rig.stepUntilEvents(6)) << "no heartbeat_timeout of vcan1's drives within " << Rig::kArrival_s
+                                        << " s: " << describe(rig.events);
   EXPECT_EQ(jointsOf(rig.events, FaultCode::kHeartbeatTimeout), kVcan1) << describe(rig.events);
   rig.steps(10);
   EXPECT_EQ(rig.events.size(), 6u) << describe(rig.events);
@@ -581,7 +598,7 @@ TEST_F(SocketCanFaults, TheHeartbeatConsumerTimesOutPerDriveOncePerSilence) {
   Rig rig(o);
   const std::int64_t heard_ns = rig.bus().lastHeartbeat_ns(3);  // drive 4's operational heartbeat, in start()
   ASSERT_GT(heard_ns, 0);
-  rig.stepUntilEvents(3, 5.0);
+  ASSERT_TRUE(rig.stepUntilEvents(3)) << "no heartbeat_timeout within " << Rig::kArrival_s << " s: " << describe(rig.events);
   const double at_s = static_cast<double>(tdvdc_hil::now_ns(CLOCK_MONOTONIC) - heard_ns) * 1e-9;
   EXPECT_EQ(jointsOf(rig.events, FaultCode::kHeartbeatTimeout), kVcan1) << describe(rig.events);
   EXPECT_GE(at_s, 0.5) << "not before the consumer timeout";
@@ -591,7 +608,8 @@ TEST_F(SocketCanFaults, TheHeartbeatConsumerTimesOutPerDriveOncePerSilence) {
   Injector vcan1("vcan1");
   ASSERT_TRUE(vcan1.send("704#05"));
   rig.steps(2);
-  rig.stepUntilEvents(4, 5.0);
+  ASSERT_TRUE(rig.stepUntilEvents(4)) << "drive 4 re-armed by its heartbeat did not time out again within "
+                                      << Rig::kArrival_s << " s: " << describe(rig.events);
   EXPECT_EQ(jointsOf(rig.events, FaultCode::kHeartbeatTimeout), (std::vector<int>{3, 4, 5, 3})) << describe(rig.events);
   EXPECT_EQ(rig.bus().driveCounters(3).heartbeat_timeouts, 2u);
   EXPECT_EQ(rig.bus().driveCounters(0).heartbeat_timeouts, 0u);
@@ -789,8 +807,24 @@ TEST_F(SocketCanFaults, ALateReplyIsCountedAndNeverTakenAsTheNextCyclesAnswer) {
   EXPECT_EQ(rig.bus().driveCounters(2).late_replies, 1u);
   EXPECT_EQ(rig.bus().counters(0).rx_late, 0u) << "(a) came after the next SYNC";
   rig.steps(10);
+  Capture tpdo1_of_3("vcan0", 0x183);
+  Capture tpdo2_of_3("vcan0", 0x283);
   EXPECT_EQ(rig.step(), hal::CycleStatus::kPartial) << "cycle 22: drive 3's reply held 0.7 s";
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // it arrives before the next SYNC
+  // The held set comes when the server sends it, by its own clock: the next SYNC goes out once
+  // both frames are on the bus (the kernel hands a frame to every socket in the same pass, so the
+  // master has them queued then), not after a guessed sleep.
+  const std::int64_t until = tdvdc_hil::now_ns(CLOCK_MONOTONIC) + static_cast<std::int64_t>(Rig::kArrival_s * 1e9);
+  for (;;) {
+    tpdo1_of_3.drain();
+    tpdo2_of_3.drain();
+    if (!tpdo1_of_3.frames.empty() && !tpdo2_of_3.frames.empty()) break;
+    ASSERT_LT(tdvdc_hil::now_ns(CLOCK_MONOTONIC), until) << "drive 3's held reply to cycle 22 (TPDO1 "
+        << tpdo1_of_3.frames.size() << ", TPDO2 " << tpdo2_of_3.frames.size() << " seen) did not come within "
+        << Rig::kArrival_s << " s";
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(tpdo1_of_3.frames.size(), 1u);
+  EXPECT_EQ(tpdo2_of_3.frames.size(), 1u);
   EXPECT_EQ(rig.step(), hal::CycleStatus::kOk) << "cycle 23";
   rig.steps(5);
   const hal::SocketCanCounters& c = rig.bus().counters(0);
