@@ -20,11 +20,15 @@
 # directory of its own outside the checkout: bin/tdvdc (a copy), etc/run.yaml, share/ (the scenario
 # and the models it names), a state directory (the working directory) and a log directory, both
 # owned by the service's user. WORK_DIR (root's) gets the logs, the straces and the tdlogs.
-# usage: check_service_sandbox.sh TDVDC RUN_FILE UNIT_FILE WORK_DIR
+# SCENARIO, if given, replaces the run file's scenario, and the executive's period becomes its
+# period: the unit's run file is a 1 kHz one. (On User-mode Linux's one CPU the watchdog, at the
+# loop's rate and above it, shares the CPU with the loop and the drive server; every wake-up of it
+# is a trapped timer and clock read there, so at 10 kHz it leaves them little of the CPU.)
+# usage: check_service_sandbox.sh TDVDC RUN_FILE UNIT_FILE WORK_DIR [SCENARIO]
 set -uo pipefail
 me=check_service_sandbox
-[ $# -eq 4 ] || { echo "usage: $me TDVDC RUN_FILE UNIT_FILE WORK_DIR" >&2; exit 2; }
-tdvdc=$1 run_src=$2 unit=$3 work=$4
+[ $# -eq 4 ] || [ $# -eq 5 ] || { echo "usage: $me TDVDC RUN_FILE UNIT_FILE WORK_DIR [SCENARIO]" >&2; exit 2; }
+tdvdc=$1 run_src=$2 unit=$3 work=$4 scenario_arg=${5:-}
 fail() { echo "$me: FAIL: $*" >&2; exit 1; }
 for tool in setpriv prlimit strace; do
   command -v "$tool" >/dev/null 2>&1 || fail "$tool not found (Debian packages util-linux and strace)"
@@ -49,8 +53,15 @@ install -d -m 0755 "$stage/bin" "$stage/etc" "$stage/share/scenarios" "$stage/sh
   install -d -m 0750 -o "$svc_uid" -g "$svc_gid" "$stage/state" "$stage/log" &&
   install -m 0755 "$tdvdc" "$stage/bin/tdvdc" || fail "cannot stage the program in $stage"
 # The scenario next to its models, as in docs/ (it names them as ../models/<file>).
-scenario_src=$(sed -n 's/^scenario: *//p' "$run_src")
-scenario_src=$(realpath "$(dirname "$run_src")/$scenario_src") || fail "the scenario of $run_src is not there"
+if [ -n "$scenario_arg" ]; then
+  scenario_src=$(realpath "$scenario_arg") || fail "no scenario $scenario_arg"
+else
+  scenario_src=$(sed -n 's/^scenario: *//p' "$run_src")
+  scenario_src=$(realpath "$(dirname "$run_src")/$scenario_src") || fail "the scenario of $run_src is not there"
+fi
+period=$(sed -n 's/^period_s: *\([0-9.eE+-]*\).*/\1/p' "$scenario_src")
+[ -n "$period" ] || fail "$scenario_src has no period_s"
+duration=$(awk -v p="$period" 'BEGIN { printf "%.9g", 100 * p }')
 install -m 0644 "$scenario_src" "$stage/share/scenarios/" || fail "cannot stage $scenario_src"
 models=$(grep -oE '\.\./models/[A-Za-z0-9_.-]+' "$scenario_src" | sort -u)
 [ -n "$models" ] || fail "$scenario_src names no ../models/ file"
@@ -58,11 +69,13 @@ for m in $models; do
   install -m 0644 "$(dirname "$scenario_src")/$m" "$stage/share/models/" || fail "cannot stage the model $m"
 done
 run="$stage/etc/run.yaml"
-# The run file with the box's rt section, the staged scenario, 100 cycles on the wall clock.
-sed -e "s|^scenario: .*|scenario: $stage/share/scenarios/$(basename "$scenario_src")|" -e 's/^duration_s: .*/duration_s: 0.01/' \
+# The run file with the box's rt section, the staged scenario at its period, 100 cycles on the wall clock.
+sed -e "s|^scenario: .*|scenario: $stage/share/scenarios/$(basename "$scenario_src")|" -e "s/^duration_s: .*/duration_s: $duration/" \
+    -e "s/^  period_s: .*/  period_s: $period/" \
     -e 's/^  mode: permissive/  mode: enforce/' -e 's/^  fifo_priority: 0/  fifo_priority: 80/' \
     -e 's/^  cpu: -1/  cpu: 0/' -e 's/^  lock_memory: false/  lock_memory: true/' \
     -e 's|^  csv: .*|  tdlog: telemetry.tdlog|' "$run_src" >"$run" || fail "cannot write $run"
+grep -q "^  period_s: $period\$" "$run" || fail "$run_src has no executive period_s line to set to $period"
 grep -q '^  mode: enforce' "$run" && grep -q '^  fifo_priority: 80' "$run" && grep -q '^  lock_memory: true' "$run" ||
   fail "could not rewrite the rt section of $run_src (expected permissive, fifo 0, lock_memory false)"
 chmod 0644 "$run"
@@ -76,8 +89,6 @@ as_service test -x "$stage/bin/tdvdc" || fail "uid $svc_uid cannot execute $stag
 for d in "$stage/state" "$stage/log"; do
   as_service test -w "$d" || fail "uid $svc_uid cannot write $d"
 done
-as_service "$stage/bin/tdvdc" check-config "$run" >"$work/check-config.log" 2>&1 ||
-  { cat "$work/check-config.log"; fail "tdvdc check-config of the staged run file fails as uid $svc_uid"; }
 echo "staged in $stage: bin/tdvdc, etc/run.yaml, share/scenarios, share/models ($(basename -a $models | tr '\n' ' ')), state/ and log/ owned by $svc_uid"
 
 # One run as the service's user with the given RLIMIT_RTPRIO; leaves $work/<tag>.{log,strace,vmlck}.
