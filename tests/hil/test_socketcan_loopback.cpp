@@ -36,8 +36,11 @@ struct Received {
 };
 
 // One frame within timeout_ms, with whatever kernel timestamps the socket asked for; nullopt on
-// timeout. Failures of recvmsg itself are test failures.
-std::optional<Received> receive(int fd, int timeout_ms = 1000) {
+// timeout. Failures of recvmsg itself are test failures. The default is for a frame that must
+// come: generous, since a loaded User-mode Linux guest stalls for a while now and then; a frame
+// that must not come is waited for briefly, by the caller.
+constexpr int kArrival_ms = 10000;
+std::optional<Received> receive(int fd, int timeout_ms = kArrival_ms) {
   if (!tdvdc_hil::wait_readable(fd, timeout_ms)) return std::nullopt;
   Received r;
   iovec iov{&r.frame, sizeof r.frame};
@@ -278,10 +281,16 @@ TEST_F(Vcan, StalledBusGivesEnobufsWhenTheQueueIsFullAndEagainWhenTheSendBufferI
   // local sockets when it is queued; a dropped one reaches nobody). Released, the bus takes frames again.
   ASSERT_TRUE(tc("change dev vcan0 root plug release_indefinite"));
   int got = 0;
+  while (got < 10) {
+    const auto r = receive(b_.get());
+    if (!r) break;
+    if (r->frame.can_id == 0x400) ++got;
+  }
+  EXPECT_EQ(got, 10) << "of the 10 frames queued before the stall ended, these came within " << kArrival_ms << " ms each";
   while (auto r = receive(b_.get(), 200)) {
     if (r->frame.can_id == 0x400) ++got;
   }
-  EXPECT_EQ(got, 10) << "the frames queued before the stall ended";
+  EXPECT_EQ(got, 10) << "more than the queue took";
   const can_frame after = classic(0x401, {1});
   EXPECT_EQ(::write(a_.get(), &after, CAN_MTU), static_cast<ssize_t>(CAN_MTU)) << errno_text(errno);
 
@@ -316,7 +325,7 @@ TEST_F(Vcan, StalledBusGivesEnobufsWhenTheQueueIsFullAndEagainWhenTheSendBufferI
   ASSERT_TRUE(tc("change dev vcan0 root plug release_indefinite"));
   // Once the queue drains the socket is writable again (POLLOUT).
   pollfd p{small.get(), POLLOUT, 0};
-  EXPECT_EQ(::poll(&p, 1, 1000), 1);
+  EXPECT_EQ(::poll(&p, 1, kArrival_ms), 1) << "not writable again within " << kArrival_ms << " ms of the release";
   EXPECT_EQ(::write(small.get(), &after, CAN_MTU), static_cast<ssize_t>(CAN_MTU)) << errno_text(errno);
 }
 
