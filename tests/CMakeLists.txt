@@ -157,16 +157,16 @@ set_tests_properties(deploy_device_install PROPERTIES LABELS deploy TIMEOUT 120)
 # What tdvdc.service grants is enough and what it withholds is not needed: a wall-clock SocketCAN
 # run on vcan0 as uid 65534 with no capability and only the unit's LimitRTPRIO / LimitMEMLOCK, its
 # socket families (strace) within the unit's RestrictAddressFamilies (tests/deploy/
-# check_service_sandbox.sh), at the unit's run file's 1 kHz (the 1 kHz scenario on the vcan run file).
+# check_service_sandbox.sh), on the box's example device file (1 kHz) moved onto vcan0..2.
 # Label hil: it needs a vcan, as root in the guest.
 if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   set(_deploy_san_label nosan)  # a sanitized binary cannot run inside User-mode Linux (tests/hil)
 endif()
 add_test(NAME hil_service_sandbox
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hil/run_on_vcan.sh --timeout 240 --
-                 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox.sh $<TARGET_FILE:tdvdc>
-                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${PROJECT_SOURCE_DIR}/toolchain/tdvdc.service
-                 ${CMAKE_BINARY_DIR}/test-out/service_sandbox ${TDVDC_DATA_DIR}/scenarios/paper_ur10_j5_1khz.yaml)
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hil/run_on_vcan.sh --vcan 3 --timeout 240 --
+                 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox.sh $<TARGET_FILE:tdvdc> $<TARGET_FILE:tdvdcd>
+                 ${TDVDC_DATA_DIR}/runs/ur10_can_1khz.yaml ${PROJECT_SOURCE_DIR}/toolchain/tdvdc.service
+                 ${CMAKE_BINARY_DIR}/test-out/service_sandbox)
 # 1 GiB for the guest: the run locks ~104 MiB, and the drive server runs beside it.
 set_tests_properties(hil_service_sandbox PROPERTIES LABELS "hil;deploy;${_deploy_san_label}" TIMEOUT 280
                      RESOURCE_LOCK tdvdc_hil_vcan ENVIRONMENT TDVDC_HIL_MEM=1024M)
@@ -175,9 +175,8 @@ set_tests_properties(hil_service_sandbox PROPERTIES LABELS "hil;deploy;${_deploy
 # service opens in a directory of its own (tests/deploy/check_service_sandbox_private.sh).
 add_test(NAME hil_service_sandbox_private
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox_private.sh ${CMAKE_CURRENT_SOURCE_DIR}/hil/run_on_vcan.sh
-                 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox.sh $<TARGET_FILE:tdvdc>
-                 ${TDVDC_DATA_DIR}/runs/paper_ur10_j5_vcan.yaml ${PROJECT_SOURCE_DIR}/toolchain/tdvdc.service
-                 ${TDVDC_DATA_DIR}/scenarios/paper_ur10_j5_1khz.yaml)
+                 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_service_sandbox.sh $<TARGET_FILE:tdvdc> $<TARGET_FILE:tdvdcd>
+                 ${TDVDC_DATA_DIR}/runs/ur10_can_1khz.yaml ${PROJECT_SOURCE_DIR}/toolchain/tdvdc.service)
 set_tests_properties(hil_service_sandbox_private PROPERTIES LABELS "hil;deploy;${_deploy_san_label}" TIMEOUT 280
                      RESOURCE_LOCK tdvdc_hil_vcan ENVIRONMENT TDVDC_HIL_MEM=1024M)
 

@@ -1,5 +1,8 @@
 #include "flight_recorder_writer.hpp"
 
+#include <cerrno>
+#include <cstring>
+
 #include <cstdio>
 #include <exception>
 #include <system_error>
@@ -23,7 +26,7 @@ std::string writeFileAtomically(const std::filesystem::path& path, const std::st
   std::filesystem::path tmp = path;
   tmp += ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) return "cannot open " + tmp.string() + " for writing";
+  if (f == nullptr) return "cannot open " + tmp.string() + " for writing: " + std::strerror(errno);
   const bool wrote = std::fwrite(text.data(), 1, text.size(), f) == text.size();
   const bool closed = std::fclose(f) == 0;
   std::error_code ec;
