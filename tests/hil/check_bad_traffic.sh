@@ -29,9 +29,20 @@ fail() { echo "$me: FAILED: $*"; exit 1; }
 # would be a kPartial cycle, not bad traffic getting through. The scenario path made absolute.
 src=$run
 run="$out/run.yaml"
-sed -e "s|^scenario: |scenario: $(cd "$(dirname "$src")" && pwd)/|" -e 's|^  reply_timeout_s: .*|  reply_timeout_s: 5.0|' "$src" >"$run" ||
-  fail "cannot write $run"
-grep -q '^  reply_timeout_s: 5.0$' "$run" || fail "$src has no bus.reply_timeout_s line to replace"
+srcdir=$(cd "$(dirname "$src")" && pwd)
+device=$(sed -n 's/^device: *\([^ #]*\).*/\1/p' "$src")
+if [ -n "$device" ]; then
+  # The bus section is the device file's: a copy of it, its model by absolute path.
+  devsrc=$(cd "$srcdir" && realpath "$device") || fail "the device file of $src is not there"
+  sed -e "s|\.\./models/|$(dirname "$devsrc")/../models/|g" -e 's|^  reply_timeout_s: .*|  reply_timeout_s: 5.0|' "$devsrc" >"$out/device.yaml" ||
+    fail "cannot write $out/device.yaml"
+  grep -q '^  reply_timeout_s: 5.0$' "$out/device.yaml" || fail "$devsrc has no bus.reply_timeout_s line to replace"
+  sed -e "s|^device: .*|device: $out/device.yaml|" -e "s|^scenario: |scenario: $srcdir/|" "$src" >"$run" || fail "cannot write $run"
+else
+  sed -e "s|^scenario: |scenario: $srcdir/|" -e 's|^  reply_timeout_s: .*|  reply_timeout_s: 5.0|' "$src" >"$run" ||
+    fail "cannot write $run"
+  grep -q '^  reply_timeout_s: 5.0$' "$run" || fail "$src has no bus.reply_timeout_s line to replace"
+fi
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done; wait 2>/dev/null; }
 trap cleanup EXIT

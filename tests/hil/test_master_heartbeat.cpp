@@ -200,21 +200,28 @@ TEST_F(MasterHeartbeat, AMasterThatCyclesWithoutItsHeartbeatIsBrakedTooAllDrives
   bus.start(fb);
   hal::BusCommands cmd;
   for (auto& d : cmd.drive) d.enable = true;
-  // Bounded in cycles, not in time: ends at the first cycle whose feedback shows the fault.
+  // Bounded in cycles, not in time: ends at the first cycle whose feedback shows the fault. The
+  // drives' consumer expires on their clock, between two SYNCs: its EMCY may reach the master one
+  // cycle before the answer whose statusword has the fault bit, never earlier, never another code.
   int fault_at = -1;
+  int emcy_at = -1;
   for (int k = 0; k < 200000 && fault_at < 0; ++k) {
     ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk) << k;
     int faulted = 0;
     for (const auto& d : fb.drive) faulted += hal::statusword::isFault(d.statusword) ? 1 : 0;
+    for (const auto& d : fb.drive) {
+      if (d.error_code == 0) continue;
+      ASSERT_EQ(d.error_code, sim::kEmcyHeartbeatLost) << k;
+      if (emcy_at < 0) emcy_at = k;
+    }
     if (faulted > 0) {
       fault_at = k;
       EXPECT_EQ(faulted, 6) << "one consumer per interface: every drive in the same SYNC";
       for (const auto& d : fb.drive) EXPECT_EQ(d.error_code, sim::kEmcyHeartbeatLost);
-    } else {
-      for (const auto& d : fb.drive) ASSERT_EQ(d.error_code, 0) << k;
     }
   }
   ASSERT_GE(fault_at, 0) << "no fault reaction in 200000 cycles without the master's heartbeat";
+  EXPECT_GE(emcy_at, fault_at - 1) << "the EMCY came " << fault_at - emcy_at << " cycles before the fault bit";
   for (int k = 0; k < 50; ++k) {
     ASSERT_EQ(bus.cycle(cmd, fb), hal::CycleStatus::kOk);
     for (const auto& d : fb.drive) ASSERT_EQ(d.statusword, 0x0008) << "latched, cycle " << k;
@@ -223,8 +230,11 @@ TEST_F(MasterHeartbeat, AMasterThatCyclesWithoutItsHeartbeatIsBrakedTooAllDrives
   th.join();
   EXPECT_EQ(server.counters().master_heartbeat_timeouts, 1u);
   EXPECT_EQ(server.counters().heartbeat_fault_reactions, 6u);
-  EXPECT_EQ(server.counters().syncs_at_master_heartbeat_timeout, static_cast<std::uint64_t>(fault_at) + 1)
-      << "expired after the SYNC of cycle fault_at - 1: the fault is in cycle fault_at's answer";
+  // Expired after the SYNC of cycle fault_at - 1 (the fault in cycle fault_at's answer), or, when
+  // the EMCY came a cycle early, after that of fault_at - 2.
+  const std::uint64_t at = server.counters().syncs_at_master_heartbeat_timeout;
+  EXPECT_TRUE(at == static_cast<std::uint64_t>(fault_at) + 1 || (emcy_at == fault_at - 1 && at == static_cast<std::uint64_t>(fault_at)))
+      << "expired with " << at << " SYNCs served; the fault bit in cycle " << fault_at << ", the EMCY in cycle " << emcy_at;
   std::printf("without the master's heartbeat the drives braked in cycle %d (heartbeat age %.3f s at the timeout, consumer %.3f s)\n",
               fault_at, static_cast<double>(server.counters().master_heartbeat_age_at_timeout_ns) * 1e-9, kConsumer_s);
 }
