@@ -36,8 +36,13 @@ run_outputs() {  # BIN TREE OUT CYCLES
   for f in "$tree"/docs/runs/*.yaml; do
     local n
     n=$(basename "$f" .yaml)
-    # Drives over the wire need a (v)CAN: those runs are the HIL tests' (tests/hil/).
-    if grep -Eq '^\s*backend:\s*socketcan' "$f"; then echo "run $n: socketcan backend, left to the HIL tests"; continue; fi
+    # Drives over the wire need a (v)CAN: those runs are the HIL tests' (tests/hil/). The bus
+    # section is the run file's, or its device file's.
+    local dev
+    dev=$(sed -n 's/^device: *\([^ #]*\).*/\1/p' "$f")
+    if grep -Eq '^\s*backend:\s*socketcan' "$f" ${dev:+"$(dirname "$f")/$dev"}; then
+      echo "run $n: socketcan backend, left to the HIL tests"; continue
+    fi
     mkdir -p "$out/run/$n"
     (cd "$out/run/$n" && "$bin" run --config "$f" --simulated-cycles "$cycles" --csv "$out/run/$n/telemetry.csv" \
        --tdlog '' > "$out/run_$n.txt" 2>&1) || echo "FAILED: run $n" >> "$out/failures"
