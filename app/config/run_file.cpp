@@ -9,6 +9,7 @@
 #include <iterator>
 #include <stdexcept>
 
+#include "config/firmware_file.hpp"
 #include "config/yaml_checked.hpp"
 #include "tdvdc/hal/socketcan_bus.hpp"
 
@@ -44,15 +45,6 @@ RunConfig runOfScenario(const Scenario& s) {
   return c;
 }
 
-namespace {
-
-// `f`'s string as a path relative to base_dir (absolute ones as they are), normalised.
-std::string resolvedAgainst(const YamlField& f, const std::string& base_dir) {
-  const std::filesystem::path p(readString(f));
-  return (p.is_absolute() ? p : std::filesystem::path(base_dir) / p).lexically_normal().string();
-}
-
-}  // namespace
 
 RunConfig parseRunConfig(const std::string& yaml_text, const std::string& source_name, const std::string& base_dir,
                          const RunLoadOptions& options) {
@@ -61,7 +53,7 @@ RunConfig parseRunConfig(const std::string& yaml_text, const std::string& source
   keys.insert(keys.end(), kDeviceSectionKeys.begin(), kDeviceSectionKeys.end());
   requireKeys(root, keys);
   const YamlField scenario_f = requireKey(root, "scenario");
-  const std::string scenario_path = resolvedAgainst(scenario_f, base_dir);
+  const std::string scenario_path = resolvePath(scenario_f, base_dir);
   Scenario scenario;
   try {
     scenario = loadScenario(scenario_path);
@@ -79,7 +71,7 @@ RunConfig parseRunConfig(const std::string& yaml_text, const std::string& source
         fail(*f, "given beside device: the device file holds it", "no " + k + " key here (edit the device file)");
       }
     }
-    c.device_path = resolvedAgainst(*device_f, base_dir);
+    c.device_path = resolvePath(*device_f, base_dir);
     try {
       static_cast<DeviceConfig&>(c) = loadDeviceConfig(c.device_path, options);  // its firmware and path replace the scenario's
     } catch (const ConfigError& e) {
