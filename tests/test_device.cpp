@@ -36,13 +36,6 @@ std::string readFile(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
 }
 
-struct EigenNoMalloc {
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-  EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
-  ~EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(true); }
-#endif
-};
-
 // The firmware sections as check-config prints them (fault_handling aside: a device always runs
 // the monitor, whatever its scenario's experiment says).
 std::string printedFirmware(fw::FirmwareConfig f, const fw::TaskPath& path) {
@@ -154,7 +147,7 @@ TEST(StopRequested, TheArmComesToRestLatchedAndTheRunEndsThere) {
   long allocations = 0;
   {
     test::CountAllocations count;
-    [[maybe_unused]] const EigenNoMalloc guard;
+    [[maybe_unused]] const test::EigenNoMalloc guard;
     run.runCycles(1000000);
     allocations = count.allocations() + count.frees();
   }

@@ -18,14 +18,6 @@
 namespace tdvdc {
 namespace {
 
-// In the rtcheck preset Eigen itself also asserts on any heap use while this guard is alive.
-struct EigenNoMalloc {
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-  EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
-  ~EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(true); }
-#endif
-};
-
 TEST(AllocCounter, SeesAnAllocation) {
   // The counter itself must work, or the zero counts below would mean nothing.
   test::CountAllocations c;
@@ -43,7 +35,7 @@ long allocationsOfSteps(fw::Controller& ctl) {
   ctl.reset(in.q_rad, in.qd_rad_s, fw::JointVec::Zero());
   ctl.step(in, out);  // first step outside the count (nothing should allocate there either)
   test::CountAllocations count;
-  [[maybe_unused]] const EigenNoMalloc guard;
+  [[maybe_unused]] const test::EigenNoMalloc guard;
   for (int k = 0; k < 10000; ++k) {
     if (k == 2500) ctl.setPassive(1u << 4, in.q_rad, in.qd_rad_s);
     if (k == 5000) ctl.setPassive((1u << 4) | (1u << 5), in.q_rad, in.qd_rad_s);
@@ -83,7 +75,7 @@ TEST(NoAllocation, CartesianTaskInBothModes) {
   fw::JointVec q = task.startJoints(), qd = fw::JointVec::Zero();
   task.update(0.0, fw::kNoJoints, q, qd, ref);
   test::CountAllocations count;
-  [[maybe_unused]] const EigenNoMalloc guard;
+  [[maybe_unused]] const test::EigenNoMalloc guard;
   for (int k = 0; k < 10000; ++k) {
     const fw::JointMask passive = k < 5000 ? fw::kNoJoints : fw::JointMask{1u << 4};
     ASSERT_TRUE(task.update(1e-4 * k, passive, q, qd, ref));
@@ -126,7 +118,7 @@ TEST(NoAllocation, ControlCycleThroughDetectionSwitchSafeStopAndLatch) {
   bool saw[4] = {false, false, false, false};
   test::CountAllocations count;
   {
-    [[maybe_unused]] const EigenNoMalloc guard;
+    [[maybe_unused]] const test::EigenNoMalloc guard;
     for (long k = 0; k < 25000; ++k) {
       loop->step();
       saw[static_cast<int>(loop->mode())] = true;
@@ -153,7 +145,7 @@ TEST(NoAllocation, KnownInstantCheckedThroughSwitchSafeStopAndLatch) {
   fl.loop().write();
   test::CountAllocations count;
   {
-    [[maybe_unused]] const EigenNoMalloc guard;
+    [[maybe_unused]] const test::EigenNoMalloc guard;
     for (long k = 1; k < 25000; ++k) {
       if (k == 5000) fl.cycle().forcePassive(1u << 4);
       if (k == 15000) fl.cycle().forcePassive(1u << 5);

@@ -34,14 +34,6 @@ using ::testing::HasSubstr;
 const std::string kRunsDir = std::string(TDVDC_DATA_DIR) + "/runs";
 const std::string kPaperRun = kRunsDir + "/paper_ur10_j5_rt.yaml";
 
-// In the rtcheck preset Eigen itself also asserts on any heap use while this guard is alive.
-struct EigenNoMalloc {
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-  EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
-  ~EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(true); }
-#endif
-};
-
 struct TempDir : test::ScopedTempDir {
   TempDir() : ScopedTempDir("tdvdc_rt_run_test_") {}
 };
@@ -299,7 +291,7 @@ TEST(RtRunSimulated, NoAllocationOverEveryModeWithTelemetryOn) {
   long allocations = 0;
   {
     test::CountAllocations count;
-    [[maybe_unused]] const EigenNoMalloc guard;
+    [[maybe_unused]] const test::EigenNoMalloc guard;
     run.runCycles(110000);
     allocations = count.allocations() + count.frees();
   }

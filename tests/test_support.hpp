@@ -110,4 +110,12 @@ class Task : private ModelHolder, public fw::CartesianTask {
   [[nodiscard]] const fw::ControlModel& model() const noexcept { return control_model; }
 };
 
+// In the rtcheck preset Eigen itself also asserts on any heap use while this guard is alive.
+struct EigenNoMalloc {
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
+  ~EigenNoMalloc() { Eigen::internal::set_is_malloc_allowed(true); }
+#endif
+};
+
 }  // namespace tdvdc::test
